@@ -1,0 +1,86 @@
+"""Fast numeric right-hand sides generated from the symbolic derivation.
+
+``sympy.lambdify`` (math module, common-subexpression elimination) turns each
+formulation's ``q'' = A(q)^-1 (Q - B v - C q1'q2' - D q' - G)`` into a plain
+Python function of floats; no sympy object is touched while integrating.
+The 2x2 solve is written out by Cramer's rule inside the generated code.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+from typing import Callable
+
+import numpy as np
+import sympy as sp
+
+from .derivation import PARAM_SYMBOLS, derive, dq, dth1, dth2, q
+from .formulations import FORMULATIONS, Formulation
+from .params import ShellPendulumParams
+
+_Q1, _Q2 = sp.symbols("Q1 Q2", real=True)
+
+
+@cache
+def _acceleration_function(name: str) -> Callable[..., tuple[float, float]]:
+    d = derive(name)
+    vel = sp.Matrix([dth1**2, dth2**2])
+    f = (sp.Matrix([_Q1, _Q2]) - d.centrifugal * vel - d.coriolis * dth1 * dth2
+         - d.damping * dq - d.gravity)
+    A = d.mass_matrix
+    det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    dd1 = (A[1, 1] * f[0] - A[0, 1] * f[1]) / det
+    dd2 = (A[0, 0] * f[1] - A[1, 0] * f[0]) / det
+    args = [q[0], q[1], dq[0], dq[1], _Q1, _Q2, *PARAM_SYMBOLS]
+    return sp.lambdify(args, (dd1, dd2), modules="math", cse=True)
+
+
+@dataclass(frozen=True)
+class NumericModel:
+    """One formulation (optionally with the excess reaction torque), ready to integrate.
+
+    State ``x = [q1, q2, q1', q2']`` in the formulation's own coordinates.
+    """
+
+    formulation: Formulation
+    excess: bool
+    params: ShellPendulumParams
+
+    @property
+    def label(self) -> str:
+        return "analytic_excess" if self.excess and self.formulation.name == "C" else (
+            f"analytic_{self.formulation.name}" + ("_excess" if self.excess else ""))
+
+    def torque_map(self) -> np.ndarray:
+        f = self.formulation
+        return f.excess_torque_map() if self.excess else f.motor_torque_map()
+
+    def rhs_factory(self) -> Callable[[float, np.ndarray, float], np.ndarray]:
+        """Return ``f(t, x, tau) -> x'`` with parameters bound (fast closure)."""
+        acc = _acceleration_function(self.formulation.name)
+        k1, k2 = (float(v) for v in self.torque_map())
+        p = self.params.as_tuple()
+
+        def rhs(t: float, x: np.ndarray, tau: float) -> np.ndarray:
+            a1, a2 = acc(x[0], x[1], x[2], x[3], k1 * tau, k2 * tau, *p)
+            return np.array((x[2], x[3], a1, a2))
+
+        return rhs
+
+    def energy(self, x: np.ndarray) -> np.ndarray:
+        """Total mechanical energy T + V [J] along states ``x`` (shape (n, 4))."""
+        fn = _energy_function(self.formulation.name)
+        p = self.params.as_tuple()
+        x = np.atleast_2d(x)
+        return np.array([fn(*row, *p) for row in x])
+
+
+@cache
+def _energy_function(name: str):
+    d = derive(name)
+    return sp.lambdify([q[0], q[1], dq[0], dq[1], *PARAM_SYMBOLS], d.T + d.V, modules="math",
+                       cse=True)
+
+
+def numeric_model(name: str, params: ShellPendulumParams, excess: bool = False) -> NumericModel:
+    return NumericModel(FORMULATIONS[name], excess, params)

@@ -1,0 +1,102 @@
+"""Loading MJCF files and reading named components, failing loudly.
+
+The MJCF file is the single source of physical parameters. These helpers load
+it with plain :func:`mujoco.MjModel.from_xml_path` (nothing is patched after
+loading) and turn every problem into a :class:`~crossval.errors.ModelError`
+that names the file.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .errors import ModelError, SimulationError
+
+_OBJ = {
+    "body": mujoco.mjtObj.mjOBJ_BODY,
+    "joint": mujoco.mjtObj.mjOBJ_JOINT,
+    "actuator": mujoco.mjtObj.mjOBJ_ACTUATOR,
+    "geom": mujoco.mjtObj.mjOBJ_GEOM,
+    "site": mujoco.mjtObj.mjOBJ_SITE,
+    "equality": mujoco.mjtObj.mjOBJ_EQUALITY,
+    "sensor": mujoco.mjtObj.mjOBJ_SENSOR,
+}
+
+
+def load_model(path: str | Path) -> mujoco.MjModel:
+    """Compile an MJCF file; a missing file or XML/compile error raises ModelError."""
+    path = Path(path)
+    if not path.is_file():
+        raise ModelError(path, "file not found")
+    try:
+        return mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as exc:  # MuJoCo reports parse and compile errors as ValueError
+        raise ModelError(path, f"MuJoCo could not load the MJCF: {exc}") from exc
+
+
+def require(model: mujoco.MjModel, path: str | Path, **names: tuple[str, ...]) -> dict[str, int]:
+    """Look up required named components; report *all* that are missing at once.
+
+    ``require(model, path, body=("shell", "pendulum"), actuator=("pendulum_motor",))``
+    returns ``{"shell": id, "pendulum": id, "pendulum_motor": id}``.
+    """
+    ids: dict[str, int] = {}
+    missing: list[str] = []
+    for kind, wanted in names.items():
+        for name in wanted:
+            i = mujoco.mj_name2id(model, _OBJ[kind], name)
+            if i < 0:
+                missing.append(f"{kind} '{name}'")
+            else:
+                ids[name] = i
+    if missing:
+        raise ModelError(path, "missing required " + ", ".join(missing))
+    return ids
+
+
+def positive(path: str | Path, what: str, value: float) -> float:
+    """Return ``value`` if finite and > 0, else raise ModelError naming ``what``."""
+    value = float(value)
+    if not np.isfinite(value) or value <= 0.0:
+        raise ModelError(path, f"non-physical {what} = {value!r} (must be > 0)")
+    return value
+
+
+def nonnegative(path: str | Path, what: str, value: float) -> float:
+    """Return ``value`` if finite and >= 0, else raise ModelError naming ``what``."""
+    value = float(value)
+    if not np.isfinite(value) or value < 0.0:
+        raise ModelError(path, f"non-physical {what} = {value!r} (must be >= 0)")
+    return value
+
+
+def inertia_about_axis(model: mujoco.MjModel, body: int, axis_body: np.ndarray) -> float:
+    """Moment of inertia of ``body`` about its COM, around a unit axis in the body frame."""
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, model.body_iquat[body])
+    rot = rot.reshape(3, 3)              # inertial frame -> body frame
+    a = rot.T @ (np.asarray(axis_body, float) / np.linalg.norm(axis_body))
+    return float(a @ (model.body_inertia[body] * a))
+
+
+_WARNINGS = tuple((name, int(w)) for name, w in mujoco.mjtWarning.__members__.items()
+                  if w != mujoco.mjtWarning.mjNWARNING)
+
+
+def check_data(model: mujoco.MjModel, data: mujoco.MjData, path: str | Path) -> None:
+    """Raise SimulationError on any MuJoCo warning or non-finite state.
+
+    MuJoCo's warning counters are cumulative, so calling this once after a run
+    catches every warning of the run; call it more often to stop early.
+    """
+    problems = []
+    for name, i in _WARNINGS:
+        count = data.warning[i].number
+        if count:
+            problems.append(f"{name} x{count} (info {data.warning[i].lastinfo})")
+    if problems:
+        raise SimulationError(path, f"MuJoCo warning at t={data.time:.6g} s: " + "; ".join(problems))
+    if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+        raise SimulationError(path, f"state became non-finite (NaN/inf) at t={data.time:.6g} s")

@@ -1,0 +1,194 @@
+"""Running the shell-pendulum MJCF files under a held input law.
+
+Observables are read from the simulated state with the same names and signs
+as the analytic side (:mod:`analytic.shell_pendulum.formulations`):
+ball position x [m], ball angle theta_b and pendulum angle theta_p
+(absolute, counter-clockwise seen from the front, i.e. about world -y) [rad],
+their rates [rad/s].  For the contact model the ball angle is extracted from
+the free joint's quaternion (rotation about -y) and unwrapped.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from analytic.shell_pendulum.params import ShellPendulumLayout, ShellPendulumParams, read_params
+from crossval.mjcf import check_data
+from crossval.signals import InputLaw, steps_per_period
+from crossval.trajectory import Trajectory
+
+
+def _angle_about(quat: np.ndarray, axis: np.ndarray) -> float:
+    """Rotation angle of ``quat`` about ``axis`` (assumes the rotation is about that axis)."""
+    return 2.0 * np.arctan2(quat[1:] @ axis, quat[0])
+
+
+class ShellPendulumSim:
+    """A compiled shell-pendulum model, its parameters, and a stepping loop.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        Compiled from ``path`` with plain ``MjModel.from_xml_path``.
+    path : Path
+        The MJCF file, for error messages.
+    """
+
+    def __init__(self, model: mujoco.MjModel, path: str | Path):
+        self.model = model
+        self.path = Path(path)
+        self.params: ShellPendulumParams
+        self.layout: ShellPendulumLayout
+        self.params, self.layout = read_params(model, path)
+        lay = self.layout
+        self._axis_world = np.asarray(lay.rolling_axis)
+        # rolling axis in the shell frame (the pendulum hinge axis)
+        self._axis_local = np.asarray(model.jnt_axis[model.body_jntadr[lay.pendulum]], float)
+        self.settle_report: dict | None = None
+
+    # -- state <-> observables ------------------------------------------------------
+    #: contact model: seconds of zero-input settling before t = 0 (see :meth:`_settle`)
+    SETTLE_S = 0.1
+
+    def set_state(self, data: mujoco.MjData, theta0=(0.0, 0.0), dtheta0=(0.0, 0.0),
+                  settle: float | None = None) -> None:
+        """Put the robot at absolute angles theta0 = (theta_b, theta_p), rates dtheta0, rolling.
+
+        The contact model is settled on the floor first when it starts at rest
+        (``settle`` seconds, default :attr:`SETTLE_S`; 0 disables).
+        """
+        if settle is None:
+            settle = self.SETTLE_S if not any(dtheta0) else 0.0
+        m, lay, R = self.model, self.layout, self.params.shell_radius
+        mujoco.mj_resetData(m, data)
+        tb, tp = theta0
+        wb, wp = dtheta0
+        data.qpos[lay.pendulum_qpos] = tp - tb
+        data.qvel[lay.pendulum_dof] = wp - wb
+        if lay.kind == "planar":
+            data.qpos[lay.shell_angle_qpos] = tb
+            data.qpos[lay.shell_x_qpos] = m.qpos0[lay.shell_x_qpos] - R * tb
+            data.qvel[lay.shell_angle_dof] = wb
+            data.qvel[lay.shell_x_dof] = -R * wb
+        else:
+            a = self._axis_world
+            quat = np.concatenate([[np.cos(tb / 2)], np.sin(tb / 2) * a])
+            q0 = lay.shell_angle_qpos
+            data.qpos[q0:q0 + 4] = quat
+            data.qpos[lay.shell_x_qpos] -= R * tb
+            d0 = lay.shell_x_dof
+            data.qvel[d0] = -R * wb
+            data.qvel[d0 + 3:d0 + 6] = wb * self._axis_local
+            if settle > 0.0:
+                self._settle(data, settle)
+        mujoco.mj_forward(m, data)
+
+    def _settle(self, data: mujoco.MjData, duration: float) -> None:
+        """Let the contact model come to rest on the floor at zero input, then reset the clock.
+
+        The MJCF places the shell touching the floor with zero penetration, which
+        is not the equilibrium of a soft contact: without settling, the first
+        steps are a small drop (~1e-8 m) that coincides with the first torque.
+        Only the shell's height and the contact state change; the settled drift
+        of x is recorded in ``self.settle_report``.
+        """
+        m, lay = self.model, self.layout
+        x_before = float(data.qpos[lay.shell_x_qpos])
+        mujoco.mj_step(m, data, nstep=max(1, int(round(duration / m.opt.timestep))))
+        check_data(m, data, self.path)
+        self.settle_report = {"duration_s": duration,
+                              "x_drift_m": float(data.qpos[lay.shell_x_qpos]) - x_before,
+                              "penetration_m": self.params.shell_radius - float(data.qpos[lay.shell_x_qpos + 2]),
+                              "max_speed": float(np.abs(data.qvel).max())}
+        data.time = 0.0
+
+    def observe(self, data: mujoco.MjData) -> dict[str, float]:
+        lay = self.layout
+        alpha, dalpha = data.qpos[lay.pendulum_qpos], data.qvel[lay.pendulum_dof]
+        if lay.kind == "planar":
+            tb, wb = data.qpos[lay.shell_angle_qpos], data.qvel[lay.shell_angle_dof]
+        else:
+            q0, d0 = lay.shell_angle_qpos, lay.shell_x_dof
+            tb = _angle_about(data.qpos[q0:q0 + 4], self._axis_world)
+            wb = data.qvel[d0 + 3:d0 + 6] @ self._axis_local
+        return {"ball_position": float(data.qpos[lay.shell_x_qpos]), "ball_angle": float(tb),
+                "pendulum_angle": float(tb + alpha), "motor_angle": float(alpha),
+                "ball_rate": float(wb), "pendulum_rate": float(wb + dalpha)}
+
+    # -- simulation -----------------------------------------------------------------
+    def simulate(self, law: InputLaw, t_final: float, *, excess: bool = False,
+                 label: str | None = None, theta0=(0.0, 0.0), dtheta0=(0.0, 0.0),
+                 settle: float | None = None) -> Trajectory:
+        """Step the model under ``law``; ``excess`` adds the reaction -tau on the shell again.
+
+        The excess torque is applied as ``xfrc_applied`` on the shell (a Cartesian
+        torque -tau about the rolling axis), not written into the MJCF: the
+        file models the real mechanism.
+        """
+        m, lay, R = self.model, self.layout, self.params.shell_radius
+        data = mujoco.MjData(m)
+        self.set_state(data, theta0, dtheta0, settle)
+        nsub = steps_per_period(law.period, m.opt.timestep, f"{self.path}: ")
+        n = int(round(t_final / law.period))
+        names = ("ball_position", "ball_angle", "pendulum_angle", "motor_angle", "ball_rate",
+                 "pendulum_rate")
+        out = np.empty((n + 1, len(names)))
+        extra = {"coupling_violation": np.empty(n + 1), "penetration": np.empty(n + 1),
+                 "lateral": np.empty(n + 1)}
+        torque = np.empty(n)
+        x0 = float(m.qpos0[lay.shell_x_qpos])
+
+        def record(i):
+            o = self.observe(data)
+            out[i] = [o[k] for k in names]
+            extra["coupling_violation"][i] = o["ball_position"] - (x0 - R * o["ball_angle"])
+            if lay.kind == "contact":
+                extra["penetration"][i] = R - data.qpos[lay.shell_x_qpos + 2]
+                extra["lateral"][i] = data.qpos[lay.shell_x_qpos + 1]
+            else:
+                extra["penetration"][i] = 0.0
+                extra["lateral"][i] = 0.0
+            return o
+
+        law.reset()
+        obs = record(0)
+        unwrap_prev = obs["ball_angle"]
+        start = time.perf_counter()
+        for k in range(n):
+            tau = float(law(k, k * law.period, obs))
+            torque[k] = tau
+            data.ctrl[lay.motor] = tau / lay.motor_gain
+            if excess:
+                data.xfrc_applied[lay.shell, 3:6] = -tau * self._axis_world
+            mujoco.mj_step(m, data, nstep=nsub)
+            if k % 64 == 63 or not np.isfinite(data.qvel[lay.pendulum_dof]):
+                check_data(m, data, self.path)
+            obs = record(k + 1)
+            if lay.kind == "contact":   # unwrap the quaternion angle against the previous sample
+                tb = obs["ball_angle"]
+                tb += 2 * np.pi * np.round((unwrap_prev - tb) / (2 * np.pi))
+                unwrap_prev = tb
+                out[k + 1, 1] = tb
+                out[k + 1, 2] = tb + obs["motor_angle"]
+                obs["ball_angle"], obs["pendulum_angle"] = tb, tb + obs["motor_angle"]
+                extra["coupling_violation"][k + 1] = obs["ball_position"] - (x0 - R * tb)
+        check_data(m, data, self.path)
+        wall = time.perf_counter() - start
+        outputs = {k: out[:, i] for i, k in enumerate(names)}
+        meta = {"wall_s": wall, "timestep": m.opt.timestep, "steps": n * nsub,
+                "integrator": mujoco.mjtIntegrator(m.opt.integrator).name, "kind": lay.kind,
+                "excess": excess, "settle": self.settle_report, **extra}
+        return Trajectory(label or f"mujoco_{lay.kind}", np.arange(n + 1) * law.period, outputs,
+                          {"motor_torque": torque}, meta)
+
+    def energy(self, data: mujoco.MjData) -> float:
+        """Mechanical energy T + V [J] of the current state (potential zero at z = 0)."""
+        m = self.model
+        Mv = np.empty(m.nv)
+        mujoco.mj_mulM(m, data, Mv, data.qvel)
+        T = 0.5 * float(data.qvel @ Mv)
+        V = -float(np.sum(m.body_mass * (data.xipos @ m.opt.gravity)))
+        return T + V
