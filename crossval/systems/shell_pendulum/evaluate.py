@@ -24,8 +24,10 @@ import numpy as np
 from analytic.shell_pendulum.formulations import FORMULATIONS
 from analytic.shell_pendulum.numeric import numeric_model
 from analytic.shell_pendulum.params import ShellPendulumParams
-from analytic.shell_pendulum.simulate import ODE45, TIGHT, simulate
+from analytic.shell_pendulum.simulate import SETTINGS, simulate
+from crossval.errors import ModelError
 from crossval.mjcf import load_model
+from crossval.parallel import run_tasks
 from crossval.records import CaseRecord, judge
 from crossval.trajectory import Trajectory
 
@@ -42,80 +44,126 @@ class ScenarioResult:
     trajectories: dict[str, Trajectory] = field(default_factory=dict)
     records: list[CaseRecord] = field(default_factory=list)
     wall_s: float = 0.0
+    metadata: dict = field(default_factory=dict)
 
 
 def _params_agree(a: ShellPendulumParams, b: ShellPendulumParams) -> list[str]:
     return [k for k, v in vars(a).items() if not np.isclose(v, getattr(b, k), rtol=1e-12, atol=0)]
 
 
-def evaluate(scenario: str, planar: str | Path | None, contact: str | Path | None, *,
-             all_excess: bool | None = None, progress=None) -> ScenarioResult:
-    """Run ``scenario`` on the given MJCF files (either may be None) and judge every pair.
+@dataclass(frozen=True)
+class Task:
+    """One simulation: ``side`` "analytic" (formulation, excess, settings name) or
+    "mujoco" (MJCF path, excess)."""
 
-    The analytic parameters come from the first file given; when both are
-    given they must describe the same robot (else a ModelError-like ValueError
-    names the differing fields).
-    """
-    sc = SCENARIOS[scenario]
-    closed = scenario == "closed_loop"
-    start = time.perf_counter()
+    scenario: str
+    side: str
+    label: str
+    formulation: str = "C"
+    excess: bool = False
+    settings: str = "tight"
+    path: str = ""
+    params: ShellPendulumParams | None = None
+
+
+def run_task(task: Task) -> Trajectory:
+    sc = SCENARIOS[task.scenario]
+    if task.side == "analytic":
+        traj = simulate(numeric_model(task.formulation, task.params, task.excess), sc.law(),
+                        sc.t_final, SETTINGS[task.settings])
+    else:
+        sim = ShellPendulumSim(load_model(task.path), task.path)
+        traj = sim.simulate(sc.law(), sc.t_final, excess=task.excess)
+    traj.label = task.label
+    return traj
+
+
+def load_sims(planar: str | Path | None, contact: str | Path | None) -> dict[str, ShellPendulumSim]:
+    """Validate the MJCF files; when both are given they must describe the same robot."""
     sims: dict[str, ShellPendulumSim] = {}
-    for label, path in (("mujoco_planar", planar), ("mujoco_contact", contact)):
+    for path in (planar, contact):
         if path is not None:
             sim = ShellPendulumSim(load_model(path), path)
-            kind = f"mujoco_{sim.layout.kind}"
-            sims[kind] = sim
+            sims[f"mujoco_{sim.layout.kind}"] = sim
     if not sims:
-        raise ValueError("evaluate() needs at least one MJCF file")
+        raise ValueError("no MJCF file given")
     first = next(iter(sims.values()))
-    params = first.params
     for sim in sims.values():
-        diff = _params_agree(params, sim.params)
+        diff = _params_agree(first.params, sim.params)
         if diff:
-            raise ValueError(f"{first.path} and {sim.path} describe different robots: {diff}")
-    R = params.shell_radius
-    res = ScenarioResult(scenario, params)
-    tick = progress or (lambda label: None)
+            raise ModelError(sim.path, f"describes a different robot than {first.path}: {diff}")
+    return sims
 
-    def run_analytic(name, excess=False, settings=TIGHT, label=None):
-        tick(label or name)
-        traj = simulate(numeric_model(name, params, excess), sc.law(), sc.t_final, settings)
-        traj.label = label or traj.label
-        res.trajectories[traj.label] = traj
-        return traj
 
-    ref = run_analytic("C", label=REFERENCE)
-    for name in FORMULATIONS:
-        if name != "C":
-            res.records += compare(scenario, ref, run_analytic(name), "formulation", R)
-    res.records += compare(scenario, ref, run_analytic("C", settings=ODE45, label="analytic_C_ode45"),
-                           "integrator", R)
-    excess_ref = run_analytic("C", excess=True, label="analytic_excess")
-    res.records += compare(scenario, ref, excess_ref, None, R, excess_bound=True)
+def plan(scenario: str, sims: dict[str, ShellPendulumSim], all_excess: bool | None = None) -> list[Task]:
+    """Every simulation a scenario needs (see the module docstring for the labels)."""
+    params = next(iter(sims.values())).params
+    closed = scenario == "closed_loop"
+    A = lambda label, **kw: Task(scenario, "analytic", label, params=params, **kw)  # noqa: E731
+    tasks = [A(REFERENCE)]
+    tasks += [A(f"analytic_{n}", formulation=n) for n in FORMULATIONS if n != "C"]
+    tasks += [A("analytic_C_ode45", settings="ode45"), A("analytic_excess", excess=True)]
     if all_excess if all_excess is not None else not closed:
-        for name in FORMULATIONS:
-            if name != "C":
-                res.records += compare(scenario, excess_ref,
-                                       run_analytic(name, excess=True, label=f"analytic_{name}_excess"),
-                                       "formulation", R)
-
+        tasks += [A(f"analytic_{n}_excess", formulation=n, excess=True)
+                  for n in FORMULATIONS if n != "C"]
     for kind, sim in sims.items():
-        tick(kind)
-        traj = sim.simulate(sc.law(), sc.t_final, label=kind)
-        res.trajectories[kind] = traj
-        res.records += compare(scenario, ref, traj, "mujoco", R)
-        res.records += device_records(scenario, traj, R)
-    if "mujoco_planar" in sims or "mujoco_contact" in sims:
-        sim = sims.get("mujoco_planar") or sims["mujoco_contact"]
-        tick("mujoco_excess")
-        label = "mujoco_excess" if sim.layout.kind == "planar" else "mujoco_contact_excess"
-        traj = sim.simulate(sc.law(), sc.t_final, excess=True, label=label)
-        res.trajectories[label] = traj
-        res.records += compare(scenario, excess_ref, traj, "mujoco", R)
-        res.records += compare(scenario, res.trajectories[f"mujoco_{sim.layout.kind}"], traj, None,
-                               R, excess_bound=True)
-    res.wall_s = time.perf_counter() - start
-    return res
+        tasks.append(Task(scenario, "mujoco", kind, path=str(sim.path)))
+    sim = sims.get("mujoco_planar") or sims["mujoco_contact"]
+    label = "mujoco_excess" if sim.layout.kind == "planar" else "mujoco_contact_excess"
+    tasks.append(Task(scenario, "mujoco", label, excess=True, path=str(sim.path)))
+    return tasks
+
+
+def judge_scenario(scenario: str, traj: dict[str, Trajectory], params: ShellPendulumParams) -> list[CaseRecord]:
+    """All judged pairs of one scenario, from its trajectories."""
+    R = params.shell_radius
+    ref, ex = traj[REFERENCE], traj["analytic_excess"]
+    records: list[CaseRecord] = []
+    for label, t in traj.items():
+        if label == REFERENCE or label == "analytic_excess":
+            continue
+        if label.startswith("analytic_") and label.endswith("_excess"):
+            records += compare(scenario, ex, t, "formulation", R)
+        elif label == "analytic_C_ode45":
+            records += compare(scenario, ref, t, "integrator", R)
+        elif label.startswith("analytic_"):
+            records += compare(scenario, ref, t, "formulation", R)
+        elif label.endswith("excess"):
+            records += compare(scenario, ex, t, "mujoco", R)
+            base = "mujoco_planar" if label == "mujoco_excess" else "mujoco_contact"
+            records += compare(scenario, traj[base], t, None, R, excess_bound=True)
+        else:
+            records += compare(scenario, ref, t, "mujoco", R)
+            records += device_records(scenario, t, R)
+    records += compare(scenario, ref, ex, None, R, excess_bound=True)
+    return records
+
+
+def evaluate(scenarios, planar: str | Path | None, contact: str | Path | None, *,
+             jobs: int = 1, all_excess: bool | None = None, progress=None) -> dict[str, ScenarioResult]:
+    """Run the scenarios on the given MJCF files (either may be None) and judge every pair.
+
+    The analytic parameters come from the MJCF files.  ``jobs`` > 1 spreads the
+    simulations over processes (results are identical to a serial run).
+    ``progress(label)`` is called as each simulation finishes.
+    """
+    if isinstance(scenarios, str):
+        scenarios = [scenarios]
+    start = time.perf_counter()
+    sims = load_sims(planar, contact)
+    params = next(iter(sims.values())).params
+    tasks = [t for sc in scenarios for t in plan(sc, sims, all_excess)]
+    done = run_tasks(run_task, tasks, jobs, (lambda t: progress(f"{t.scenario}: {t.label}"))
+                     if progress else None)
+    results = {}
+    for sc in scenarios:
+        traj = {t.label: tr for t, tr in zip(tasks, done) if t.scenario == sc}
+        res = ScenarioResult(sc, params, traj, judge_scenario(sc, traj, params))
+        res.wall_s = sum(t.wall_s for t in traj.values())
+        results[sc] = res
+    for res in results.values():
+        res.metadata = {"elapsed_s": time.perf_counter() - start, "jobs": jobs}
+    return results
 
 
 def device_records(scenario: str, traj: Trajectory, radius: float) -> list[CaseRecord]:
