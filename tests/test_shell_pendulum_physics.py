@@ -1,0 +1,102 @@
+"""Energy conservation, determinism, the PI sign, and the convergence study (fast version)."""
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from analytic.shell_pendulum.numeric import numeric_model
+from analytic.shell_pendulum.simulate import TIGHT, simulate
+from crossval.signals import DiscretePI, OpenLoop, RaisedCosinePulse
+from crossval.systems.shell_pendulum import CONTACT_MODEL, DEFAULT_MODEL
+from crossval.systems.shell_pendulum.convergence import convergence_study
+from crossval.systems.shell_pendulum.evaluate import evaluate
+from crossval.systems.shell_pendulum.mujoco_side import ShellPendulumSim
+
+ZERO = OpenLoop(lambda t: 0.0, 1e-3)
+
+
+def _undamped(path):
+    """The bundled MJCF with c1 = c2 = 0, built with MjSpec."""
+    spec = mujoco.MjSpec.from_file(str(path))
+    spec.joint("pendulum_hinge").damping = np.zeros(3)
+    if spec.joint("shell_roll") is not None:
+        spec.joint("shell_roll").damping = np.zeros(3)
+    else:
+        spec.actuator("shell_rolling_damper").biasprm[2] = 0.0
+    return spec.compile()
+
+
+@pytest.mark.parametrize("name", ["A", "C", "F"])
+def test_analytic_energy_is_conserved_without_damping(name):
+    sim = ShellPendulumSim(_undamped(DEFAULT_MODEL), DEFAULT_MODEL)
+    assert sim.params.rolling_damping == 0 and sim.params.joint_damping == 0
+    model = numeric_model(name, sim.params)
+    traj = simulate(model, ZERO, 5.0, TIGHT, theta0=(0.0, 1.2))
+    E = model.energy(traj.metadata["states"])
+    p = sim.params
+    swing = p.pendulum_mass * p.gravity * p.pendulum_offset * (1 - np.cos(1.2))
+    # rtol 1e-12 per restart, 5000 restarts: drift far below 1e-9 of the swing energy
+    # (measured ~5e-15 J against 0.73 J)
+    assert np.max(np.abs(E - E[0])) < 1e-9 * swing
+
+
+@pytest.mark.parametrize("path", [DEFAULT_MODEL, CONTACT_MODEL], ids=["planar", "contact"])
+def test_mujoco_energy_is_conserved_without_damping(path):
+    """RK4 at the file's step; the soft rolling constraint (damping b) is the only sink.
+
+    Tolerance 1e-7 of the 0.73 J swing energy: RK4's own drift is ~dt^4 and the
+    constraint's dissipation is b * violation_rate^2, both tiny (measured 4e-9 to
+    6e-9 J, i.e. ~8e-9 of the swing energy).
+    """
+    sim = ShellPendulumSim(_undamped(path), path)
+    data = mujoco.MjData(sim.model)
+    sim.set_state(data, (0.0, 1.2), settle=0.0)
+    E0 = sim.energy(data)
+    swing = sim.params.pendulum_mass * sim.params.gravity * sim.params.pendulum_offset * (1 - np.cos(1.2))
+    worst = 0.0
+    for _ in range(200):
+        mujoco.mj_step(sim.model, data, nstep=int(round(0.01 / sim.model.opt.timestep)))
+        worst = max(worst, abs(sim.energy(data) - E0))
+    assert worst < 1e-7 * swing
+    assert abs(data.qpos[sim.layout.pendulum_qpos]) > 0.1 or abs(data.qvel).max() > 0.1  # it moved
+
+
+def test_runs_are_deterministic_and_parallel_equals_serial():
+    a = evaluate("open_loop", DEFAULT_MODEL, None, jobs=1, all_excess=False)["open_loop"]
+    b = evaluate("open_loop", DEFAULT_MODEL, None, jobs=2, all_excess=False)["open_loop"]
+    assert a.trajectories.keys() == b.trajectories.keys()
+    for k in a.trajectories:
+        for obs, v in a.trajectories[k].outputs.items():
+            np.testing.assert_array_equal(v, b.trajectories[k].outputs[obs], err_msg=f"{k}/{obs}")
+    assert [r.value for r in a.records] == [r.value for r in b.records]
+
+
+def test_pi_sign_minus_one_is_the_stable_one():
+    sim = ShellPendulumSim(mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL)), DEFAULT_MODEL)
+    model = numeric_model("C", sim.params)
+    good = simulate(model, DiscretePI(-5.0, 0.1, 0.3, 5e-3, "ball_rate", sign=-1.0), 30.0)
+    bad = simulate(model, DiscretePI(-5.0, 0.1, 0.3, 5e-3, "ball_rate", sign=+1.0), 30.0)
+    assert abs(good["ball_rate"][-1] + 5.0) < 1e-4
+    assert np.max(np.abs(bad["ball_rate"])) > 20.0
+
+
+def test_convergence_orders_fast():
+    pts, orders = convergence_study(DEFAULT_MODEL, t_final=5.0, steps=(2e-3, 1e-3, 5e-4))
+    assert 0.9 < orders["implicitfast"] < 1.1          # first-order integrator
+    assert orders["RK4"] > 1.8                          # at least the device's dt^2
+    rk4 = {p.timestep: p for p in pts if p.integrator == "RK4"}
+    assert rk4[5e-4].position_error_m < 2e-8
+    # RK4's error follows the coupling violation (the device sets the floor)
+    for p in rk4.values():
+        assert p.position_error_m < 2 * p.coupling_violation_m
+
+
+def test_held_pulse_matches_the_continuous_pulse_to_second_order():
+    """The midpoint-sampled hold converges to the continuous pulse as Ts^2 (documents the choice)."""
+    sim = ShellPendulumSim(mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL)), DEFAULT_MODEL)
+    model = numeric_model("C", sim.params)
+    pulse = RaisedCosinePulse()
+    x = {Ts: simulate(model, OpenLoop(pulse, Ts), 10.0)["ball_position"][-1] for Ts in (4e-3, 2e-3, 1e-3)}
+    d1, d2 = abs(x[4e-3] - x[2e-3]), abs(x[2e-3] - x[1e-3])
+    assert 3.5 < d1 / d2 < 4.5
