@@ -25,8 +25,10 @@
     * elliptic cone + impratio 100: the friction directions get a 100x
       smaller regularizer than the normal; pyramidal cones would couple
       normal and friction softness.
-    * noslip_iterations 20: MuJoCo's post-solve projection that removes the
-      residual slip velocity of the soft friction model (creep).
+    * noslip_iterations 4: MuJoCo's post-solve projection that removes the
+      residual slip velocity of the soft friction model (creep).  With the
+      impratio above the creep is already small: without noslip the open-loop
+      error grows from 3.59e-10 to 3.65e-10 m; more iterations change nothing.
     * friction 1: the needed ratio |F_t| / F_n stays below 0.1 here.
     * condim 3: no rolling or torsional friction; the analytic c1 is viscous
       and is the velocity actuator 'shell_rolling_damper' below, not MuJoCo's
@@ -37,7 +39,7 @@
   <compiler angle="radian" autolimits="true"/>
 
   <option timestep="0.00025" integrator="RK4" gravity="0 0 -9.81" cone="elliptic" impratio="100"
-          noslip_iterations="20" noslip_tolerance="1e-12" tolerance="1e-12" iterations="100"/>
+          noslip_iterations="4" noslip_tolerance="1e-12" tolerance="1e-10" iterations="50"/>
 
   <default>
     <default class="visual">

@@ -71,9 +71,9 @@ def test_excess_variant_cross_validated_and_clearly_different(results, scenario)
 
 
 def test_paper_integrator_settings_within_figure(results):
-    for sc in ("open_loop", "closed_loop"):
-        assert _value(results, sc, "analytic_C", "analytic_C_ode45",
-                      "ball_position_max_abs_m").value <= PAPER_POSITION_FIGURE
+    """The paper's ode45 settings (its Fig. 2 B, open loop) against the tight reference."""
+    assert _value(results, "open_loop", "analytic_C", "analytic_C_ode45",
+                  "ball_position_max_abs_m").value <= PAPER_POSITION_FIGURE
 
 
 def test_devices_and_contact_measured(results):

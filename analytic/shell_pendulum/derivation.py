@@ -142,6 +142,15 @@ def _lagrange(T: sp.Expr, V: sp.Expr, F: sp.Expr) -> sp.Matrix:
     return sp.Matrix(rows)
 
 
+def _pythagoras(expr: sp.Expr) -> sp.Expr:
+    """Replace sin(a)^2 by 1 - cos(a)^2 and expand: cheap, exact, and enough to show
+    the entries in the paper's form (``trigsimp`` costs ~0.5 s per formulation)."""
+    expr = sp.expand(expr)
+    for f in expr.atoms(sp.sin):
+        expr = sp.expand(expr.subs(f**2, 1 - sp.cos(f.args[0])**2))
+    return sp.factor_terms(expr)
+
+
 @cache
 def derive(name: str, route: str = "physical", excess: bool = False) -> Derivation:
     """Derive formulation ``name`` ("A" ... "F") by ``route`` ("physical" or "printed")."""
@@ -164,7 +173,7 @@ def derive(name: str, route: str = "physical", excess: bool = False) -> Derivati
         left = sp.expand(quad[i] - B[i, 0] * dth1**2 - B[i, 1] * dth2**2 - C[i] * dth1 * dth2)
         if left != 0:  # pragma: no cover - would mean terms beyond eq. 5's form
             raise AssertionError(f"formulation {name}: velocity terms outside eq. 5: {left}")
-    tidy = sp.trigsimp  # sin^2 + cos^2 -> 1 on tiny entries, for display only
+    tidy = _pythagoras
     return Derivation(name, route, excess, T, V, A.applyfunc(tidy), B.applyfunc(tidy),
                       C.applyfunc(tidy), D, G.applyfunc(tidy), Q)
 
@@ -222,10 +231,15 @@ def compare_with_handbook(name: str, n: int = 25) -> list[EntryComparison]:
     book = HANDBOOK[name]
     derived = derive(name).entries()
     pts = random_states(n)
-    out = []
-    for entry in ENTRY_NAMES:
-        printed = sp.sympify(book.get(entry, "0"), locals=_NAMESPACE)
-        d = sp.factor_terms(derived[entry])
-        out.append(EntryComparison(name, entry, str(printed), str(d),
-                                   _max_rel_diff(d, printed, pts)))
-    return out
+    printed = [sp.sympify(book.get(entry, "0"), locals=_NAMESPACE) for entry in ENTRY_NAMES]
+    mine = [derived[entry] for entry in ENTRY_NAMES]
+    args = list(pts[0])
+    f_printed = sp.lambdify(args, printed, "math")
+    f_mine = sp.lambdify(args, mine, "math")
+    worst = np.zeros(len(ENTRY_NAMES))
+    for p in pts:
+        a = np.array(f_mine(*p.values()), float)
+        b = np.array(f_printed(*p.values()), float)
+        worst = np.maximum(worst, np.abs(a - b) / np.maximum(1.0, np.maximum(np.abs(a), np.abs(b))))
+    return [EntryComparison(name, entry, str(pr), str(d), float(w))
+            for entry, pr, d, w in zip(ENTRY_NAMES, printed, mine, worst)]

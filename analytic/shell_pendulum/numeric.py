@@ -19,10 +19,11 @@ from .formulations import FORMULATIONS, Formulation
 from .params import ShellPendulumParams
 
 _Q1, _Q2 = sp.symbols("Q1 Q2", real=True)
+_t, _tau, _k1, _k2 = sp.symbols("t tau k1 k2", real=True)
 
 
 @cache
-def _acceleration_function(name: str) -> Callable[..., tuple[float, float]]:
+def _acceleration_exprs(name: str) -> tuple[sp.Expr, sp.Expr]:
     d = derive(name)
     vel = sp.Matrix([dth1**2, dth2**2])
     f = (sp.Matrix([_Q1, _Q2]) - d.centrifugal * vel - d.coriolis * dth1 * dth2
@@ -31,8 +32,29 @@ def _acceleration_function(name: str) -> Callable[..., tuple[float, float]]:
     det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
     dd1 = (A[1, 1] * f[0] - A[0, 1] * f[1]) / det
     dd2 = (A[0, 0] * f[1] - A[1, 0] * f[0]) / det
+    return dd1, dd2
+
+
+@cache
+def _acceleration_function(name: str) -> Callable[..., tuple[float, float]]:
+    """``(q1, q2, q1', q2', Q1, Q2, *params) -> (q1'', q2'')`` as generated code."""
     args = [q[0], q[1], dq[0], dq[1], _Q1, _Q2, *PARAM_SYMBOLS]
-    return sp.lambdify(args, (dd1, dd2), modules="math", cse=True)
+    return sp.lambdify(args, _acceleration_exprs(name), modules="math", cse=True)
+
+
+@cache
+def state_derivative_function(name: str) -> Callable[..., list[float]]:
+    """``f(t, x, tau, k1, k2, M1, M2, R, e, J1, J2, c1, c2, g) -> x'`` as generated code.
+
+    The signature is the one :class:`scipy.integrate.ode` calls with
+    ``set_f_params(tau, k1, k2, *params)``, so no Python wrapper runs per
+    evaluation; ``(k1, k2)`` is the formulation's motor-torque map.
+    """
+    acc = _acceleration_exprs(name)
+    Q = {_Q1: _k1 * _tau, _Q2: _k2 * _tau}
+    exprs = [dq[0], dq[1], acc[0].subs(Q), acc[1].subs(Q)]
+    args = [_t, [q[0], q[1], dq[0], dq[1]], _tau, _k1, _k2, *PARAM_SYMBOLS]
+    return sp.lambdify(args, exprs, modules="math", cse=True)
 
 
 @dataclass(frozen=True)

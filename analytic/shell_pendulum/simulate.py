@@ -23,7 +23,7 @@ from crossval.errors import SimulationError
 from crossval.signals import InputLaw
 from crossval.trajectory import Trajectory
 
-from .numeric import NumericModel, _acceleration_function
+from .numeric import NumericModel, state_derivative_function
 
 
 @dataclass(frozen=True)
@@ -67,15 +67,9 @@ def simulate(model: NumericModel, law: InputLaw, t_final: float,
     Ts = law.period
     n = int(round(t_final / Ts))
     form, p = model.formulation, model.params
-    acc = _acceleration_function(form.name)
     k1, k2 = (float(v) for v in model.torque_map())
     P = p.as_tuple()
-
-    def rhs(t, x, tau):
-        a1, a2 = acc(x[0], x[1], x[2], x[3], k1 * tau, k2 * tau, *P)
-        return (x[2], x[3], a1, a2)
-
-    solver = ode(rhs).set_integrator(settings.method, rtol=settings.rtol, atol=settings.atol,
+    solver = ode(state_derivative_function(form.name)).set_integrator(settings.method, rtol=settings.rtol, atol=settings.atol,
                                      max_step=settings.max_step,
                                      first_step=settings.first_step or Ts, nsteps=10**6)
     q, dq = form.coordinates(np.asarray(theta0, float), np.asarray(dtheta0, float))
@@ -83,6 +77,7 @@ def simulate(model: NumericModel, law: InputLaw, t_final: float,
     S = form.S
     states = np.empty((n + 1, 4))
     states[0] = y
+    solver.set_initial_value(y, 0.0)
     torque = np.empty(n)
     law.reset()
     start = time.perf_counter()
@@ -93,7 +88,9 @@ def simulate(model: NumericModel, law: InputLaw, t_final: float,
             obs = observation(S @ y[:2], S @ y[2:], x0, p.shell_radius)
         tau = float(law(k, t, obs))
         torque[k] = tau
-        solver.set_initial_value(y, t).set_f_params(tau)
+        # each integrate() is a fresh Dormand-Prince run from the current (t, y):
+        # the integrator restarts at the sample instant with the new held value
+        solver.set_f_params(tau, k1, k2, *P)
         y = solver.integrate(t + Ts)
         if not solver.successful() or not np.all(np.isfinite(y)):
             raise SimulationError(None, f"{model.label}: integration failed at t={t:.6g} s "

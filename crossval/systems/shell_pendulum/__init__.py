@@ -16,7 +16,7 @@ from analytic.shell_pendulum.simulate import ODE45, TIGHT
 from crossval.parallel import default_jobs
 from crossval.records import CaseRecord, Erratum, ReportSection, judge
 
-from .evaluate import evaluate
+from .evaluate import Task, evaluate
 from .scenarios import SCENARIOS as _SCENARIOS
 from .scenarios import SYSTEM
 
@@ -88,7 +88,6 @@ def _case_table(records: list[CaseRecord]) -> str:
 def report(out_dir: Path, model_path=None, *, jobs: int | None = None, progress=None) -> ReportSection:
     """Run everything for the shell pendulum, write figures, return the report section."""
     from . import figures
-    from .convergence import convergence_study
 
     start = time.perf_counter()
     out_dir = Path(out_dir)
@@ -96,15 +95,14 @@ def report(out_dir: Path, model_path=None, *, jobs: int | None = None, progress=
     jobs = default_jobs() if jobs is None else jobs
     planar = DEFAULT_MODEL if model_path is None else Path(model_path)
     contact = CONTACT_MODEL if model_path is None else None
-    results = evaluate(list(SCENARIOS), planar, contact, jobs=jobs, progress=progress)
+    study = Task("open_loop", "convergence", "convergence", path=str(planar))
+    results = evaluate(list(SCENARIOS), planar, contact, jobs=jobs, progress=progress,
+                       extra_tasks=[study])
+    points, orders = results.pop("convergence")
+    conv_wall = sum(p.wall_s for p in points)
     records = [r for res in results.values() for r in res.records]
     rows, derivation_records = errata()
     records = derivation_records + records
-    if progress:
-        progress("convergence study")
-    t0 = time.perf_counter()
-    points, orders = convergence_study(planar)
-    conv_wall = time.perf_counter() - t0
     for integ, order in orders.items():
         records.append(judge(SYSTEM, "convergence", "analytic_C", f"mujoco_planar_{integ}",
                              "observed_order", order, None, conv_wall,
@@ -166,7 +164,7 @@ def _markdown(results, records, rows, points, orders, params, figs, planar, cont
         "paper's Q1 = -τ, Q2 = τ); on the MuJoCo side an extra torque -τ on the shell via "
         "`xfrc_applied` (the MJCF stays the real mechanism).",
         "* **Devices.** planar: joint equality x = -R θ (solimp 0.9999, solref -4e6 -4000); "
-        "contact: sphere on plane, elliptic cone, impratio 100, noslip 20, solref -1.6e7 -8000, "
+        "contact: sphere on plane, elliptic cone, impratio 100, noslip 4, solref -1.6e7 -8000, "
         "dt 0.25 ms; the contact model settles 0.1 s at zero input before t = 0"
         + (f" (settled penetration {settle['penetration_m']:.2e} m, x drift {settle['x_drift_m']:.1e} m)"
            if settle else "") + ". The remaining contact error is the penetration p: the rolling "

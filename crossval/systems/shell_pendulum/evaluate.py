@@ -66,8 +66,22 @@ class Task:
     params: ShellPendulumParams | None = None
 
 
-def run_task(task: Task) -> Trajectory:
+def cost(task: Task) -> float:
+    """Rough run time [s] on this machine, to start the longest simulations first."""
     sc = SCENARIOS[task.scenario]
+    if task.side == "analytic":
+        return sc.t_final / sc.hold_period * (80e-6 if task.settings == "ode45" else 35e-6)
+    if task.side == "convergence":
+        return 1.0
+    m = load_model(task.path)
+    return sc.t_final / m.opt.timestep * (16e-6 if m.npair else 7e-6)
+
+
+def run_task(task: Task):
+    sc = SCENARIOS[task.scenario]
+    if task.side == "convergence":
+        from .convergence import convergence_study
+        return convergence_study(task.path)
     if task.side == "analytic":
         traj = simulate(numeric_model(task.formulation, task.params, task.excess), sc.law(),
                         sc.t_final, SETTINGS[task.settings])
@@ -102,7 +116,9 @@ def plan(scenario: str, sims: dict[str, ShellPendulumSim], all_excess: bool | No
     A = lambda label, **kw: Task(scenario, "analytic", label, params=params, **kw)  # noqa: E731
     tasks = [A(REFERENCE)]
     tasks += [A(f"analytic_{n}", formulation=n) for n in FORMULATIONS if n != "C"]
-    tasks += [A("analytic_C_ode45", settings="ode45"), A("analytic_excess", excess=True)]
+    if not closed:   # the paper's integrator check is its Fig. 2 B (open loop)
+        tasks.append(A("analytic_C_ode45", settings="ode45"))
+    tasks.append(A("analytic_excess", excess=True))
     if all_excess if all_excess is not None else not closed:
         tasks += [A(f"analytic_{n}_excess", formulation=n, excess=True)
                   for n in FORMULATIONS if n != "C"]
@@ -140,29 +156,40 @@ def judge_scenario(scenario: str, traj: dict[str, Trajectory], params: ShellPend
 
 
 def evaluate(scenarios, planar: str | Path | None, contact: str | Path | None, *,
-             jobs: int = 1, all_excess: bool | None = None, progress=None) -> dict[str, ScenarioResult]:
+             jobs: int = 1, all_excess: bool | None = None, progress=None,
+             extra_tasks=()) -> dict[str, ScenarioResult]:
     """Run the scenarios on the given MJCF files (either may be None) and judge every pair.
 
     The analytic parameters come from the MJCF files.  ``jobs`` > 1 spreads the
     simulations over processes (results are identical to a serial run).
-    ``progress(label)`` is called as each simulation finishes.
+    ``progress(label)`` is called as each simulation finishes.  ``extra_tasks``
+    (e.g. the convergence study) share the process pool; their results are
+    returned under their labels.
     """
     if isinstance(scenarios, str):
         scenarios = [scenarios]
     start = time.perf_counter()
     sims = load_sims(planar, contact)
     params = next(iter(sims.values())).params
-    tasks = [t for sc in scenarios for t in plan(sc, sims, all_excess)]
-    done = run_tasks(run_task, tasks, jobs, (lambda t: progress(f"{t.scenario}: {t.label}"))
-                     if progress else None)
+    tasks = [t for sc in scenarios for t in plan(sc, sims, all_excess)] + list(extra_tasks)
+    order = sorted(range(len(tasks)), key=lambda i: -cost(tasks[i]))
+    ran = run_tasks(run_task, [tasks[i] for i in order], jobs,
+                    (lambda t: progress(f"{t.scenario}: {t.label}")) if progress else None)
+    done = [None] * len(tasks)
+    for i, r in zip(order, ran):
+        done[i] = r
     results = {}
+    for t, r in zip(tasks, done):
+        if t.side == "convergence":
+            results[t.label] = r
     for sc in scenarios:
-        traj = {t.label: tr for t, tr in zip(tasks, done) if t.scenario == sc}
+        traj = {t.label: tr for t, tr in zip(tasks, done)
+                if t.scenario == sc and t.side != "convergence"}
         res = ScenarioResult(sc, params, traj, judge_scenario(sc, traj, params))
         res.wall_s = sum(t.wall_s for t in traj.values())
         results[sc] = res
-    for res in results.values():
-        res.metadata = {"elapsed_s": time.perf_counter() - start, "jobs": jobs}
+    for sc in scenarios:
+        results[sc].metadata = {"elapsed_s": time.perf_counter() - start, "jobs": jobs}
     return results
 
 
