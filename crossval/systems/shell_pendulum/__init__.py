@@ -71,6 +71,13 @@ def errata() -> tuple[list[Erratum], list[CaseRecord]]:
     return rows, records
 
 
+def _rel(path) -> str:
+    try:
+        return str(Path(path).resolve().relative_to(MODELS.parent))
+    except ValueError:
+        return str(path)
+
+
 def _fmt(v: float) -> str:
     return f"{v:.3g}" if abs(v) >= 1e-3 or v == 0 else f"{v:.2e}"
 
@@ -124,11 +131,12 @@ def _markdown(results, records, rows, points, orders, params, figs, planar, cont
     settle = settle.metadata.get("settle") if settle else None
     failed = [r for r in records if not r.passed]
     head = {r.candidate: r.value for r in records
-            if r.scenario == "open_loop" and r.metric == "ball_position_max_abs_m"}
+            if r.scenario == "open_loop" and r.metric == "ball_position_max_abs_m"
+            and r.reference == "analytic_C"}
     disagree = [r for r in rows if r.verdict == "erratum"]
     lines = [
-        f"Source: `../shared/seeds/001_f42e332ae909afb8.txt`. MJCF: `{planar}`"
-        + (f", `{contact}`" if contact else "") + ".",
+        f"Source: `../shared/seeds/001_f42e332ae909afb8.txt`. MJCF: `{_rel(planar)}`"
+        + (f", `{_rel(contact)}`" if contact else "") + ".",
         "",
         f"**Verdict:** {len(records) - len(failed)} of {len(records)} judged cases pass"
         + (" — **failures:** " + ", ".join(f"{r.scenario}/{r.candidate}/{r.metric}" for r in failed)
@@ -136,6 +144,7 @@ def _markdown(results, records, rows, points, orders, params, figs, planar, cont
         "",
         "Open loop, max ball-position difference to analytic C: "
         + ", ".join(f"{k} {_fmt(v)} m" for k, v in head.items() if k.startswith("mujoco"))
+        + f"; excess vs correct {_fmt(head['analytic_excess'])} m"
         + f" (paper's Matlab-vs-Adams figure: < 2e-8 m). The six formulations agree to "
         f"{_fmt(max(v for k, v in head.items() if k.startswith('analytic_') and k != 'analytic_excess' and 'ode45' not in k))} m.",
         "",
