@@ -1,7 +1,8 @@
 """Command line: ``crossval report`` and ``crossval run``.
 
 Exit status: 0 all judged cases pass, 1 some case fails its tolerance,
-2 bad input (unknown system or scenario, unusable MJCF, simulation error).
+2 bad input (unknown system or scenario, unusable MJCF, simulation error),
+3 the MJCF is valid but outside what the analytic model represents.
 """
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-from .errors import CrossvalError
+from .errors import CrossvalError, OutsideAnalyticModel
 from .systems import SYSTEM_MODULES, get_system
 
 EPILOG = """\
@@ -90,6 +91,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "report":
             return _report(args, progress)
         return _run(args, progress)
+    except OutsideAnalyticModel as exc:
+        progress.close()
+        print(f"crossval: outside the analytic model: {exc}", file=sys.stderr)
+        return 3
     except CrossvalError as exc:
         progress.close()
         print(f"crossval: error: {exc}", file=sys.stderr)

@@ -34,3 +34,16 @@ def variant(tmp_path):
         return out
 
     return make
+
+
+def pytest_addoption(parser):
+    parser.addoption("--variants", action="append", default=[], metavar="DIR",
+                     help="also cross-validate every *.xml in DIR (repeatable); "
+                          "models_xml/variants is always included")
+
+
+def pytest_generate_tests(metafunc):
+    if "variant_file" in metafunc.fixturenames:
+        folders = [MODELS / "variants"] + [Path(d) for d in metafunc.config.getoption("variants")]
+        files = sorted({p.resolve() for d in folders for p in Path(d).glob("*.xml")})
+        metafunc.parametrize("variant_file", files, ids=[p.stem for p in files])

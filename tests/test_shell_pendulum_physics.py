@@ -100,3 +100,12 @@ def test_held_pulse_matches_the_continuous_pulse_to_second_order():
     x = {Ts: simulate(model, OpenLoop(pulse, Ts), 10.0)["ball_position"][-1] for Ts in (4e-3, 2e-3, 1e-3)}
     d1, d2 = abs(x[4e-3] - x[2e-3]), abs(x[2e-3] - x[1e-3])
     assert 3.5 < d1 / d2 < 4.5
+
+
+def test_turned_over_pendulum_fails_the_scenario_premise(variant):
+    """Weak joint damping: the paper's PI gains let the pendulum turn over; no agreement claimed."""
+    from crossval.systems.shell_pendulum import run
+    weak = variant(DEFAULT_MODEL, ('type="hinge" damping="0.2"', 'type="hinge" damping="0.02"'))
+    records = run(weak, "closed_loop", quick=True)
+    premise = [r for r in records if r.metric == "pendulum_angle_peak_rad"]
+    assert len(premise) == 1 and not premise[0].passed and premise[0].value > 10

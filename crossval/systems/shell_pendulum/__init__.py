@@ -28,15 +28,17 @@ SCENARIOS = tuple(_SCENARIOS)
 REQUIRED_NAMES = {"body": ("shell", "pendulum"), "actuator": ("pendulum_motor",)}
 
 
-def run(model_path=None, scenario=None, *, jobs: int = 1, progress=None) -> list[CaseRecord]:
+def run(model_path=None, scenario=None, *, jobs: int = 1, progress=None,
+        quick: bool = False) -> list[CaseRecord]:
     """Judged records for one MJCF file (planar or contact, recognised from its joints),
-    or for both bundled files when ``model_path`` is None."""
+    or for both bundled files when ``model_path`` is None.  ``quick`` runs only
+    formulation C (and its excess variant) on the analytic side."""
     scenarios = [scenario] if scenario else list(SCENARIOS)
     if model_path is None:
         planar, contact = DEFAULT_MODEL, CONTACT_MODEL
     else:
         planar, contact = model_path, None
-    results = evaluate(scenarios, planar, contact, jobs=jobs, progress=progress)
+    results = evaluate(scenarios, planar, contact, jobs=jobs, progress=progress, quick=quick)
     return [r for res in results.values() for r in res.records]
 
 

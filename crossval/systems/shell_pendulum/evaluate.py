@@ -109,17 +109,24 @@ def load_sims(planar: str | Path | None, contact: str | Path | None) -> dict[str
     return sims
 
 
-def plan(scenario: str, sims: dict[str, ShellPendulumSim], all_excess: bool | None = None) -> list[Task]:
-    """Every simulation a scenario needs (see the module docstring for the labels)."""
+def plan(scenario: str, sims: dict[str, ShellPendulumSim], all_excess: bool | None = None,
+         quick: bool = False) -> list[Task]:
+    """Every simulation a scenario needs (see the module docstring for the labels).
+
+    ``quick`` keeps formulation C, its excess variant and the MuJoCo runs (the
+    variant and sweep workflows: the six-way identity does not depend on the
+    parameters and is checked by the tests).
+    """
     params = next(iter(sims.values())).params
     closed = scenario == "closed_loop"
     A = lambda label, **kw: Task(scenario, "analytic", label, params=params, **kw)  # noqa: E731
     tasks = [A(REFERENCE)]
-    tasks += [A(f"analytic_{n}", formulation=n) for n in FORMULATIONS if n != "C"]
-    if not closed:   # the paper's integrator check is its Fig. 2 B (open loop)
-        tasks.append(A("analytic_C_ode45", settings="ode45"))
+    if not quick:
+        tasks += [A(f"analytic_{n}", formulation=n) for n in FORMULATIONS if n != "C"]
+        if not closed:   # the paper's integrator check is its Fig. 2 B (open loop)
+            tasks.append(A("analytic_C_ode45", settings="ode45"))
     tasks.append(A("analytic_excess", excess=True))
-    if all_excess if all_excess is not None else not closed:
+    if not quick and (all_excess if all_excess is not None else not closed):
         tasks += [A(f"analytic_{n}_excess", formulation=n, excess=True)
                   for n in FORMULATIONS if n != "C"]
     for kind, sim in sims.items():
@@ -152,12 +159,29 @@ def judge_scenario(scenario: str, traj: dict[str, Trajectory], params: ShellPend
             records += compare(scenario, ref, t, "mujoco", R)
             records += device_records(scenario, t, R)
     records += compare(scenario, ref, ex, None, R, excess_bound=True)
+    records.insert(0, validity_record(scenario, ref))
     return records
+
+
+def validity_record(scenario: str, ref: Trajectory) -> CaseRecord:
+    """The scenarios assume the pendulum stays below the horizontal.
+
+    Past it (a variant whose pendulum is too weak for the pulse, or whose PI
+    loop with the paper's gains does not stabilise), the pendulum turns over,
+    the motion becomes sensitive to rounding, and a point-wise agreement figure
+    no longer measures model correctness: two tight integrations of the *same*
+    equations then differ by more than the tolerances.  Such a run fails here
+    with that reason instead of producing misleading agreement numbers.
+    """
+    peak = float(np.max(np.abs(ref["pendulum_angle"])))
+    return judge(SYSTEM, scenario, "scenario_premise", ref.label, "pendulum_angle_peak_rad", peak,
+                 np.pi / 2, ref.wall_s,
+                 note="pendulum must stay below horizontal for the agreement figures to be meaningful")
 
 
 def evaluate(scenarios, planar: str | Path | None, contact: str | Path | None, *,
              jobs: int = 1, all_excess: bool | None = None, progress=None,
-             extra_tasks=()) -> dict[str, ScenarioResult]:
+             extra_tasks=(), quick: bool = False) -> dict[str, ScenarioResult]:
     """Run the scenarios on the given MJCF files (either may be None) and judge every pair.
 
     The analytic parameters come from the MJCF files.  ``jobs`` > 1 spreads the
@@ -171,7 +195,7 @@ def evaluate(scenarios, planar: str | Path | None, contact: str | Path | None, *
     start = time.perf_counter()
     sims = load_sims(planar, contact)
     params = next(iter(sims.values())).params
-    tasks = [t for sc in scenarios for t in plan(sc, sims, all_excess)] + list(extra_tasks)
+    tasks = [t for sc in scenarios for t in plan(sc, sims, all_excess, quick)] + list(extra_tasks)
     order = sorted(range(len(tasks)), key=lambda i: -cost(tasks[i]))
     ran = run_tasks(run_task, [tasks[i] for i in order], jobs,
                     (lambda t: progress(f"{t.scenario}: {t.label}")) if progress else None)
