@@ -20,6 +20,8 @@ examples:
   crossval report --out report                      all bundled systems
   crossval report --out report --system shell_pendulum
   crossval run shell_pendulum --scenario open_loop --model my_variant.xml --json cases.json
+  crossval sweep shell_pendulum --set pendulum.mass=1:4:7 --out sweep_mass --jobs 2
+  crossval sweep shell_pendulum --set shell.radius=0.2:0.3:3 --set pendulum.ipos[2]=-0.05:-0.1:3
 
 An MJCF variant is run with its own parameters: the analytic models read masses,
 inertias, radius, pendulum offset and damping from the file. A file the analytic
@@ -28,22 +30,29 @@ model cannot represent is an error that says why, never a pass.
 
 
 class _Progress:
-    """One status line on stderr when it is a terminal (and not --quiet)."""
+    """A tqdm progress bar on stderr when it is a terminal (and not --quiet)."""
 
     def __init__(self, quiet: bool):
         self.enabled = not quiet and sys.stderr.isatty()
-        self.count = 0
-        self.t0 = time.perf_counter()
+        self.bar = None
+
+    def start(self, total: int | None, desc: str) -> None:
+        if self.enabled:
+            from tqdm import tqdm
+            self.close()
+            self.bar = tqdm(total=total, desc=desc, file=sys.stderr, unit="run", leave=True)
 
     def __call__(self, label: str) -> None:
         if self.enabled:
-            self.count += 1
-            sys.stderr.write(f"\r\033[K[{time.perf_counter() - self.t0:6.1f} s] {self.count:3d} done: {label}")
-            sys.stderr.flush()
+            if self.bar is None:
+                self.start(None, "crossval")
+            self.bar.set_postfix_str(label, refresh=False)
+            self.bar.update(1)
 
     def close(self) -> None:
-        if self.enabled and self.count:
-            sys.stderr.write("\n")
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
 
 
 def _table(records) -> str:
@@ -81,6 +90,24 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the case records")
     q.add_argument("--jobs", type=int, default=1, help="processes (default: 1)")
     q.add_argument("--quiet", action="store_true", help="no progress line")
+    w = sub.add_parser("sweep", help="cross-validate a grid of parameter variants",
+                       description="Build variants of a base MJCF with MjSpec, cross-validate each, "
+                                   "and write sweep.csv, sweep.json, plots/ and variants/ into DIR. "
+                                   "ELEMENT is a body, joint, geom or actuator name; FIELD an MjSpec "
+                                   "attribute (mass, ipos[2], inertia[1], damping, size[0], ...); "
+                                   "N values from START to STOP inclusive. Two --set give a grid "
+                                   "(heat maps).",
+                       formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
+    w.add_argument("system", choices=sorted(SYSTEM_MODULES))
+    w.add_argument("--set", dest="sets", action="append", required=True,
+                   metavar="ELEMENT.FIELD=START:STOP:N", help="a swept parameter (repeatable)")
+    w.add_argument("--scenario", default=None, help="scenario (default: the system's first)")
+    w.add_argument("--model", type=Path, default=None, help="base MJCF (default: the bundled one)")
+    w.add_argument("--out", type=Path, default=Path("sweep"), metavar="DIR", help="output folder")
+    w.add_argument("--jobs", type=int, default=None, help="local processes (default: all cores)")
+    w.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on an existing Dask cluster (needs the [dask] extra)")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
 
@@ -90,6 +117,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "report":
             return _report(args, progress)
+        if args.command == "sweep":
+            return _sweep(args, progress)
         return _run(args, progress)
     except OutsideAnalyticModel as exc:
         progress.close()
@@ -145,6 +174,29 @@ def _report(args, progress) -> int:
     for c in bad:
         print(f"  FAIL {c['system']}/{c['scenario']}: {c['candidate']} vs {c['reference']} "
               f"{c['metric']} = {c['value']:.3e} (tolerance {c['tolerance']})")
+    return 1 if bad else 0
+
+
+def _sweep(args, progress) -> int:
+    from .parallel import default_jobs
+    from .sweep import parse_set, run_sweep
+
+    system = get_system(args.system)
+    axes = [parse_set(s) for s in args.sets]
+    base = args.model or system.DEFAULT_MODEL
+    scenario = args.scenario or system.SCENARIOS[0]
+    n = 1
+    for a in axes:
+        n *= len(a.values)
+    progress.start(n, f"sweep {args.system}")
+    t0 = time.perf_counter()
+    rows = run_sweep(system, base, axes, scenario, args.out,
+                     jobs=default_jobs() if args.jobs is None else args.jobs,
+                     scheduler=args.scheduler, progress=progress)
+    progress.close()
+    bad = sum(not r["passed"] for r in rows)
+    print(f"wrote {args.out}/sweep.csv, sweep.json, plots/, variants/: {len(rows) - bad} of "
+          f"{len(rows)} variants pass ({time.perf_counter() - t0:.1f} s)")
     return 1 if bad else 0
 
 

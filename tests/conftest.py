@@ -47,3 +47,16 @@ def pytest_generate_tests(metafunc):
         folders = [MODELS / "variants"] + [Path(d) for d in metafunc.config.getoption("variants")]
         files = sorted({p.resolve() for d in folders for p in Path(d).glob("*.xml")})
         metafunc.parametrize("variant_file", files, ids=[p.stem for p in files])
+
+
+# Hypothesis: a small example count in the default run, more under a profile:
+#   HYPOTHESIS_PROFILE=thorough make test
+import os  # noqa: E402
+
+from hypothesis import HealthCheck, settings  # noqa: E402
+
+settings.register_profile("default", max_examples=4, deadline=None, derandomize=True,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile("thorough", max_examples=60, deadline=None,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))

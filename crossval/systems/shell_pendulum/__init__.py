@@ -9,9 +9,13 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import mujoco
+import numpy as np
+
 from analytic.shell_pendulum.derivation import compare_with_handbook, energy_route_mismatch
 from analytic.shell_pendulum.formulations import FORMULATIONS
 from analytic.shell_pendulum.handbook import OCR_FIXES
+from analytic.shell_pendulum.params import read_params
 from analytic.shell_pendulum.simulate import ODE45, TIGHT
 from crossval.parallel import default_jobs
 from crossval.records import CaseRecord, Erratum, ReportSection, judge
@@ -26,6 +30,33 @@ DEFAULT_MODEL = MODELS / "shell_pendulum.xml"
 CONTACT_MODEL = MODELS / "shell_pendulum_contact.xml"
 SCENARIOS = tuple(_SCENARIOS)
 REQUIRED_NAMES = {"body": ("shell", "pendulum"), "actuator": ("pendulum_motor",)}
+
+
+def validate_model(model, label) -> None:
+    """Raise ModelError (or OutsideAnalyticModel) if ``model`` cannot be cross-validated."""
+    read_params(model, label)
+
+
+def _set_shell_radius(spec, radius: float) -> None:
+    """Move every place the shell radius appears: sphere geom, body height, rolling coupling."""
+    shell = spec.body("shell")
+    for geom in shell.geoms:
+        if geom.type == mujoco.mjtGeom.mjGEOM_SPHERE:
+            size = np.array(geom.size)
+            size[0] = radius
+            geom.size = size
+    pos = np.array(shell.pos)
+    pos[2] = radius
+    shell.pos = pos
+    coupling = spec.equality("rolling")
+    if coupling is not None:
+        data = np.array(coupling.data)
+        data[1] = -radius
+        coupling.data = data
+
+
+#: derived sweep parameters (``crossval sweep shell_pendulum --set shell.radius=0.2:0.3:5``)
+SWEEP_ALIASES = {"shell.radius": _set_shell_radius}
 
 
 def run(model_path=None, scenario=None, *, jobs: int = 1, progress=None,
