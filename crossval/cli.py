@@ -79,6 +79,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--system", choices=sorted(SYSTEM_MODULES), action="append",
                    help="only this system (repeatable; default: all)")
     r.add_argument("--jobs", type=int, default=None, help="processes (default: all cores)")
+    r.add_argument("--no-variants", action="store_true",
+                   help="skip the models_xml/variants section (it is skipped with --system too)")
     r.add_argument("--quiet", action="store_true", help="no progress line")
     q = sub.add_parser("run", help="cross-validate one system on one MJCF file",
                        description="Run one system's scenario(s) on an MJCF file (parameters "
@@ -164,7 +166,16 @@ def _report(args, progress) -> int:
             kwargs["progress"] = progress
         if "jobs" in system.report.__code__.co_varnames:
             kwargs["jobs"] = args.jobs
+        t0 = time.perf_counter()
         sections.append(system.report(args.out, **kwargs))
+        progress.close()
+        if not args.quiet:
+            print(f"{name}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    if not args.system and not args.no_variants:
+        from .parallel import default_jobs
+        from .variants import report_variants
+        sections.append(report_variants(args.out, jobs=args.jobs or default_jobs(),
+                                        progress=progress))
     summary = write_report(args.out, sections, time.perf_counter() - start)
     progress.close()
     n = len(summary["cases"])
