@@ -196,7 +196,7 @@ def _execute(tasks, jobs, scheduler, progress):
         except ImportError:
             raise SweepError("--scheduler needs dask.distributed: pip install 'rolling-crossval[dask]'") from None
         try:
-            client = Client(scheduler, timeout="5s")
+            client = Client(scheduler, timeout="3s")
         except (OSError, TimeoutError) as exc:
             raise SweepError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
         try:
