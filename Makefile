@@ -14,8 +14,12 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# crossval exits 1 when some case fails its tolerance: the report is still written and
+# lists the failures, so make goes on; any other error (bad model, crash) stops make.
 report: $(STAMP)
-	$(VENV)/bin/crossval report --out $(OUT)
+	@$(VENV)/bin/crossval report --out $(OUT); status=$$?; \
+	if [ $$status -eq 1 ]; then echo "make report: some cases fail their tolerance; see $(OUT)/report.md"; fi; \
+	test $$status -le 1
 
 test: $(STAMP)
 	$(PY) -m pytest

@@ -1,0 +1,69 @@
+"""Butterfly-robot performance, measured in one run (the machine is shared: read ratios).
+
+    python benchmarks/bench_butterfly.py [--skip-report]
+
+Prints JSON: model-1 and model-2 right-hand-side evaluations per second, one
+RK4 period (2 steps) of each per second, MuJoCo steps per second of the bundled
+MJCF (with the ball rolling on the plates), the symbolic derivation time, and
+the wall time of the butterfly part of ``crossval report`` (target < 20 s).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from analytic.butterfly import excess, reduced
+from analytic.butterfly.params import Params
+from crossval.mjcf import load_model
+from crossval.systems import butterfly
+
+
+def rate(fn, n: int) -> float:
+    t0 = time.perf_counter()
+    fn(n)
+    return n / (time.perf_counter() - t0)
+
+
+def main() -> dict:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--skip-report", action="store_true")
+    args = ap.parse_args()
+    out: dict = {}
+    t0 = time.perf_counter()
+    reduced.compiled("centre")
+    excess.compiled()
+    out["derive_and_lambdify_s"] = time.perf_counter() - t0
+    path = butterfly.DEFAULT_MODEL
+    m = load_model(path)
+    p = Params.from_model(m, path)
+    f1 = reduced.make_rhs(p)
+    f2 = excess.make_rhs(p)
+    x1 = np.array([0.1, 0.2, 0.3, -0.4])
+    x2 = excess.consistent_state(p, *x1)
+
+    def loop(n, f, x):
+        for _ in range(n):
+            f(0.0, x, 0.01)
+    out["model1_rhs_evals_per_s"] = rate(lambda n: loop(n, f1, x1), 20_000)
+    out["model2_rhs_evals_per_s"] = rate(lambda n: loop(n, f2, x2), 5_000)
+    d = mujoco.MjData(m)
+    mujoco.mj_step(m, d, nstep=100)
+    out["mujoco_steps_per_s"] = rate(lambda n: mujoco.mj_step(m, d, nstep=n), 5_000)
+    out["mujoco_geoms"] = int(m.ngeom)
+    if not args.skip_report:
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            butterfly.report(Path(tmp))
+            out["report_wall_s"] = time.perf_counter() - t0
+    print(json.dumps(out, indent=2))
+    return out
+
+
+if __name__ == "__main__":
+    main()

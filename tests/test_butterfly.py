@@ -1,0 +1,322 @@
+"""Butterfly robot: geometry, derivation, models 1 and 2, MJCF, bad input, agreement thresholds.
+
+Run alone with ``.venv/bin/pytest tests/test_butterfly.py -q -p no:cacheprovider`` (about 30 s).
+"""
+from __future__ import annotations
+
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from analytic.butterfly import excess, reduced
+from analytic.butterfly.geometry import Outline
+from analytic.butterfly.integrate import rk4_zoh
+from analytic.butterfly.params import Params
+from analytic.butterfly.scenarios import SinePulse
+from crossval.errors import ModelError, OutsideAnalyticModel
+from crossval.mjcf import check_data, load_model
+from crossval.systems import butterfly as B
+
+XML = B.DEFAULT_MODEL
+RHO = float(np.sqrt(0.01655**2 - 0.0125**2))
+OUT = Outline(0.1095, 0.0405, RHO)
+RNG_SEED = 20240604
+
+
+@pytest.fixture(scope="module")
+def params():
+    return Params.from_model(load_model(XML), XML)
+
+
+@pytest.fixture(scope="module")
+def results():
+    """All three scenarios once (two forked workers), shared by the agreement tests."""
+    return B.simulate_all(B.SCENARIOS, jobs=2)
+
+
+# ------------------------------------------------------------------------------ geometry
+BETAS = np.random.default_rng(RNG_SEED).uniform(-np.pi, np.pi, 25)
+
+
+def test_tangent_normal_against_finite_differences():
+    h = 1e-6
+    dc = (OUT.contact_point(BETAS + h) - OUT.contact_point(BETAS - h)) / (2 * h)
+    t = OUT.unit_tangent(BETAS)
+    n = OUT.outward_normal(BETAS)
+    assert np.abs(np.linalg.norm(dc, axis=1) - OUT.outline_speed(BETAS)).max() < 1e-9
+    assert np.abs(dc / np.linalg.norm(dc, axis=1)[:, None] - t).max() < 1e-9
+    assert np.abs(np.sum(n * t, axis=1)).max() < 1e-15
+    # outward: the normal points away from the frame centre (n . c > 0 everywhere on this outline)
+    assert np.sum(n * OUT.contact_point(BETAS), axis=1).min() > 0.0
+    # gamma' against a finite difference of the normal angle
+    dg = (OUT.normal_angle(BETAS + h) - OUT.normal_angle(BETAS - h)) / (2 * h)
+    assert np.abs(dg - OUT.dnormal_angle(BETAS)).max() < 1e-7
+
+
+def test_centre_path_is_parallel_offset():
+    h = 1e-6
+    dp = (OUT.centre_path(BETAS + h) - OUT.centre_path(BETAS - h)) / (2 * h)
+    # p' is along t with length s_p' = |c'| + rho gamma'
+    assert np.abs(dp - OUT.centre_path_speed(BETAS)[:, None] * OUT.unit_tangent(BETAS)).max() < 1e-8
+    # every centre-path point is exactly rho from the outline, along the normal (footpoint inverse)
+    beta, dist = OUT.footpoint(OUT.centre_path(BETAS))
+    assert np.abs(np.angle(np.exp(1j * (beta - BETAS)))).max() < 1e-12
+    assert np.abs(dist - RHO).max() < 1e-15
+
+
+@pytest.mark.parametrize("beta", [0.3, 1.0, 2.5, -2.0, 2 * np.pi])
+def test_arc_lengths_against_quadrature(beta):
+    sc = quad(OUT.outline_speed, 0.0, beta, epsabs=1e-14, epsrel=1e-14, limit=200)[0]
+    sp = quad(OUT.centre_path_speed, 0.0, beta, epsabs=1e-14, epsrel=1e-14, limit=200)[0]
+    assert abs(OUT.outline_arc_length(beta) - sc) < 1e-14
+    assert abs(OUT.centre_path_arc_length(beta) - sp) < 1e-14
+
+
+def test_perimeters_and_dip_curvature():
+    # closed curve: the offset path is longer by exactly 2 pi rho
+    assert abs(OUT.centre_path_perimeter - OUT.outline_perimeter - 2 * np.pi * RHO) < 1e-14
+    assert abs(OUT.outline_perimeter - 0.7765953149) < 1e-9
+    # radius of curvature in the dip: delta^2 / (delta'' - delta) at beta = 0 (concave)
+    assert abs(OUT.min_concave_radius - 0.069**2 / (4 * 0.0405 - 0.069)) < 1e-5
+    assert RHO < OUT.min_concave_radius                       # no cusp on the centre path
+
+
+def test_coin_rotation_decides_the_rolling_term():
+    """A ball of radius rho rolling once round a circle of radius a turns (a + rho)/rho times
+    (centre-path rule); the outline rule would give a/rho."""
+    a = 0.05
+    coin = Outline(a, 0.0, RHO)
+    turns_centre = coin.centre_path_perimeter / (2 * np.pi * RHO)
+    turns_outline = coin.outline_perimeter / (2 * np.pi * RHO)
+    assert abs(turns_centre - (a + RHO) / RHO) < 1e-12
+    assert abs(turns_centre - turns_outline - 1.0) < 1e-12
+
+
+# ------------------------------------------------------------------------------ params / MJCF
+def test_params_from_mjcf(params):
+    assert params.ball_mass == pytest.approx(3.0e-3, rel=1e-12)
+    assert params.ball_radius == pytest.approx(0.01655, rel=1e-12)
+    assert params.rho == pytest.approx(0.01084677371, rel=1e-9)
+    assert params.ball_inertia == pytest.approx(5.48e-7, rel=1e-9)
+    assert params.frame_inertia == pytest.approx(1.581e-3, rel=1e-9)
+    assert params.gravity == pytest.approx(9.81, rel=1e-12)
+    assert params.edge_error < 1e-9
+    assert params.n_pieces > 1000
+
+
+def test_plain_load_and_step_without_warning():
+    m = mujoco.MjModel.from_xml_path(str(XML))
+    d = mujoco.MjData(m)
+    for name, kind in (("frame", mujoco.mjtObj.mjOBJ_BODY), ("ball", mujoco.mjtObj.mjOBJ_BODY),
+                       ("frame_motor", mujoco.mjtObj.mjOBJ_ACTUATOR)):
+        assert mujoco.mj_name2id(m, kind, name) >= 0
+    d.ctrl[0] = 0.005
+    mujoco.mj_step(m, d, nstep=500)
+    check_data(m, d, XML)
+    assert d.ncon >= 2                               # the ball rests on both plates
+    assert abs(d.qpos[3] - (0.069 + RHO)) < 1e-6     # and sits on the centre path
+
+
+BAD = [
+    (("<body name=\"ball\"", "<body name=\"marble\""), ModelError, "body 'ball'"),
+    (("<motor name=\"frame_motor\"", "<motor name=\"motor\""), ModelError, "actuator 'frame_motor'"),
+    (("name=\"butterfly_contact_half_distance\"", "name=\"half_distance\""), ModelError,
+     "butterfly_contact_half_distance"),
+    (("data=\"0.1095 0.0405\"", "data=\"0.11 0.0405\""), ModelError, "deviate"),
+    (("size=\"0.01655\"", "size=\"0.012\""), ModelError, "must exceed"),
+    (("axis=\"0 1 0\" damping=\"0\"", "axis=\"0 0 1\" damping=\"0\""), OutsideAnalyticModel, "axis"),
+    (("axis=\"0 1 0\" damping=\"0\"", "axis=\"0 1 0\" damping=\"-0.1\""), ModelError, "damping"),
+    (("gravity=\"0 0 -9.81\"", "gravity=\"0.5 0 -9.81\""), OutsideAnalyticModel, "gravity"),
+    (("mass=\"0.003\"", "mass=\"0\""), ModelError, "mass"),
+]
+
+
+@pytest.mark.parametrize("edit, exc, words", BAD, ids=[b[2] for b in BAD])
+def test_bad_input_raises_naming_the_file(variant, edit, exc, words):
+    path = variant(XML, edit)
+    with pytest.raises(exc) as info:
+        Params.from_model(load_model(path), path)
+    assert words in str(info.value)
+    assert str(path) in str(info.value)
+
+
+def test_missing_file_is_a_model_error(tmp_path):
+    with pytest.raises(ModelError, match="file not found"):
+        B.run(tmp_path / "nope.xml", "pulse")
+
+
+def test_unknown_scenario():
+    with pytest.raises(ValueError, match="unknown butterfly scenario"):
+        B.run(None, "somersault")
+
+
+# ------------------------------------------------------------------------------ derivation
+def _states(n, seed):
+    rng = np.random.default_rng(seed)
+    return np.column_stack([rng.uniform(-np.pi, np.pi, n), rng.uniform(-np.pi, np.pi, n),
+                            rng.normal(0, 2, n), rng.normal(0, 3, n)])
+
+
+def test_mass_matrix_against_geometric_route(params):
+    """Route A: sympy Lagrangian. Route B: M = J_f e e^T + m J_P^T J_P + J_b a a^T from the numpy
+    geometry (finite-difference Jacobian) and the rolling rule a = [1, s_p'/rho]."""
+    mh, _ = reduced.compiled("centre")
+    o, h = params.outline, 1e-6
+    for th, be, _, _ in _states(20, RNG_SEED):
+        def P(t, b):
+            c, s = np.cos(t), np.sin(t)
+            p = o.centre_path(b)
+            return np.array([c * p[0] + s * p[1], -s * p[0] + c * p[1]])
+        J = np.column_stack([(P(th + h, be) - P(th - h, be)) / (2 * h), (P(th, be + h) - P(th, be - h)) / (2 * h)])
+        a = np.array([1.0, o.centre_path_speed(be) / params.rho])
+        Mb = params.frame_inertia * np.diag([1.0, 0.0]) + params.ball_mass * J.T @ J \
+            + params.ball_inertia * np.outer(a, a)
+        m00, m01, m11, _, _ = mh(th, be, 0.0, 0.0, *params.vector())
+        Ma = np.array([[m00, m01], [m01, m11]])
+        assert np.abs(Ma - Mb).max() / np.abs(Ma).max() < 1e-8
+
+
+def test_model1_accelerations_equal_model2(params):
+    """Independent routes for the dynamics: reduced Lagrangian vs Newton-Euler with multipliers."""
+    f1 = reduced.make_rhs(params)
+    f2 = excess.make_rhs(params, alpha=0.0)
+    for x in _states(20, RNG_SEED + 1):
+        u = 0.01
+        a1 = f1(0.0, x, u)[2:]
+        x2 = excess.consistent_state(params, *x)
+        a2 = f2(0.0, x2, u)[[5, 9]]
+        assert np.abs(a1 - a2).max() <= 1e-9 * max(1.0, np.abs(a1).max())
+
+
+@pytest.mark.parametrize("model", ["reduced", "excess"])
+def test_energy_conserved_without_input_and_damping(params, model):
+    x0 = [0.0, 0.2, 0.5, 0.0]
+    if model == "reduced":
+        T, X, U = rk4_zoh(reduced.make_rhs(params), x0, 0.5, 1e-3, 2)
+        E = reduced.outputs(params, T, X, U)["energy"]
+    else:
+        T, X, U = rk4_zoh(excess.make_rhs(params), excess.consistent_state(params, *x0), 0.5, 1e-3, 2)
+        p = params
+        V = X[:, 5:]
+        E = 0.5 * (p.frame_inertia * V[:, 0]**2 + p.ball_mass * (V[:, 1]**2 + V[:, 2]**2)
+                   + p.ball_inertia * V[:, 3]**2) + p.ball_mass * p.gravity * X[:, 2]
+    kinetic = 0.5 * params.frame_inertia * 0.5**2
+    assert np.abs(E - E[0]).max() < 1e-9 * kinetic
+
+
+def test_rk4_step_halving(params):
+    sig = SinePulse(0.008, 0.2)
+    f = reduced.make_rhs(params)
+    _, X2, _ = rk4_zoh(f, [0, 0, 0, 0], 0.5, 1e-3, 2, signal=sig)
+    _, X4, _ = rk4_zoh(f, [0, 0, 0, 0], 0.5, 1e-3, 4, signal=sig)
+    assert np.abs(X2 - X4).max() < 1e-10
+
+
+# ------------------------------------------------------------------------------ agreement
+def _records(results, scenario):
+    return {(c.reference, c.candidate, c.metric): c for c in B._metrics(results[scenario])}
+
+
+@pytest.mark.parametrize("scenario", B.SCENARIOS)
+def test_models_agree_and_constraints_hold(results, scenario):
+    r = _records(results, scenario)
+    assert r[("model1", "model2", "ball_position_max_abs_m")].value < B.TOL_MODELS_M
+    assert r[("model1", "model2", "normal_force_max_abs_N")].value < B.TOL_MODELS_N
+    assert r[("model2", "model2", "constraint_drift_max_abs_m")].value < B.TOL_MODELS_M
+
+
+def test_pulse_meets_the_issue_aims(results):
+    r = _records(results, "pulse")
+    assert results["pulse"]["t_window"] == pytest.approx(1.5)        # contact held throughout
+    assert r[("model1", "mujoco", "ball_position_max_abs_m")].value <= 2e-5
+    assert r[("model1", "mujoco", "normal_force_max_rel_ratio")].value <= 0.01
+    failed = [k for k, c in r.items() if not c.passed]
+    assert not failed
+
+
+@pytest.mark.parametrize("scenario", B.SCENARIOS)
+def test_rolling_rule_centre_path_not_outline(results, scenario):
+    r = _records(results, scenario)
+    good = r[("rule:centre-path", "mujoco", "spin_rule_rms_rad_s")].value
+    wrong = r[("rule:outline", "mujoco", "spin_rule_rms_rad_s")].value
+    assert wrong > B.MIN_WRONG_RULE_RAD_S
+    assert wrong > 20 * good
+    if scenario == "pulse":
+        # dynamic confirmation: model 1 with the outline-arc-length term misses MuJoCo by millimetres
+        right = r[("model1", "mujoco", "ball_position_max_abs_m")].value
+        off = r[("model1:outline-rule", "mujoco", "ball_position_max_abs_m")].value
+        assert off > 1e-3 and off > 100 * right
+
+
+@pytest.mark.parametrize("scenario", ["pd_turn", "contact_loss"])
+def test_late_scenarios_position_and_angle(results, scenario):
+    r = _records(results, scenario)
+    assert r[("model1", "mujoco", "ball_position_max_abs_m")].passed
+    assert r[("model1", "mujoco", "frame_angle_max_abs_rad")].passed
+    # comparison stops before model 2's contact loss, never after
+    res = results[scenario]
+    assert res["t_window"] < res["t_N0"]
+
+
+@pytest.mark.parametrize("scenario", ["pd_turn", "contact_loss"])
+def test_known_limitation_normal_force_near_friction_limit(results, scenario):
+    """NOT the 1 % aim: crease bounces of the polyline put the filtered force 2-3 % off once the
+    traction grows (notes/butterfly.md). This guards the documented state against regressions."""
+    r = _records(results, scenario)
+    c = r[("model1", "mujoco", "normal_force_max_rel_ratio")]
+    assert c.value < 0.04
+    assert r[("model1", "mujoco", "contact_gap_samples_count")].value > 0
+
+
+def test_contact_loss_times(results):
+    res = results["contact_loss"]
+    assert 0.5 < res["t_N0"] < 0.7                       # model 2's normal force crosses zero
+    assert res["t_slip_model"] < res["t_N0"]            # friction saturates first
+    assert res["t_slip_model"] - B.LIFTOFF_MARGIN_S <= res["t_liftoff_mj"] <= res["t_N0"] + B.LIFTOFF_MARGIN_S
+    assert np.isinf(results["pulse"]["t_liftoff_mj"])   # the pulse keeps the ball on
+
+
+def test_figures_and_errata(results, tmp_path, params):
+    files = B._figures(results, tmp_path)
+    assert len(files) == 4
+    for f in files:
+        assert (tmp_path / f).stat().st_size > 10_000
+    rows = B.errata(params)
+    assert {e.verdict for e in rows} <= {"agrees", "ocr-noise", "erratum"}
+    offset = next(e for e in rows if "offset constraint" in e.item)
+    assert offset.verdict == "erratum" and "mm" in offset.evidence
+
+
+def test_measured_chord_ripple_matches_sagitta(params):
+    """The capsule chain's ball-centre locus against the exact path: the measured ripple equals
+    the chord sagitta L^2 kappa / 8 of the outline (L = |c'| h, h the vertex step, kappa the
+    outline curvature): the locus is the rho' parallel of the polyline."""
+    from analytic.butterfly.mjcf_geometry import centre_locus_ripple
+    beta, ripple = centre_locus_ripple(load_model(XML), params, n_samples=6000)
+    o = params.outline
+    concave = o.dnormal_angle(beta) < 0
+    # vertices on the exact curve: locus inside on convex lobes, outside in the dips
+    assert ripple[~concave].max() < 1e-12 and ripple[concave].min() > -1e-10
+    h = np.where(o.dnormal_angle(beta - 0.05) * o.dnormal_angle(beta + 0.05) < 0, 2e-3,
+                 np.where(concave, 2e-3, 4e-3))
+    sag = (o.outline_speed(beta) * h) ** 2 * np.abs(o.curvature(beta)) / 8
+    lobes = ~concave & (np.abs(np.abs(beta) - np.pi / 2) < 0.5)
+    assert np.abs(ripple[~concave]).max() == pytest.approx(sag[lobes].max(), rel=0.02)
+    assert np.abs(ripple).max() < 2e-6
+
+
+def test_report_section(results, tmp_path, monkeypatch):
+    """report() end to end on the cached scenario results (no re-simulation)."""
+    monkeypatch.setattr(B, "simulate_all", lambda names, model_path=None, jobs=1, progress=None: results)
+    sec = B.report(tmp_path, jobs=1)
+    assert sec.system == "butterfly" and len(sec.figures) == 4
+    assert all((tmp_path / f).is_file() for f in sec.figures)
+    assert "![butterfly_outline.png](butterfly_outline.png)" in sec.markdown
+    metrics = {(c.scenario, c.metric) for c in sec.cases}
+    assert ("geometry", "centre_locus_ripple_max_abs_m") in metrics
+    assert ("contact_loss", "liftoff_after_slip_onset_s") in metrics
+    assert all(c.metric.endswith(("_m", "_rad", "_rad_s", "_m_s", "_N", "_s", "_ratio", "_count"))
+               for c in sec.cases)
+    assert len(sec.errata) == 7
