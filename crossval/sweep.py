@@ -4,7 +4,8 @@
 Cartesian grid of the given ranges.  Each variant is made from the base file
 with :class:`mujoco.MjSpec` (no text editing of XML), written out as its own
 MJCF (so that it can be opened in the viewer or re-run with ``crossval run``),
-and cross-validated with the system's ``run(path, scenario, quick=True)``.
+and cross-validated with the system's ``run(path, scenario)`` (quick mode where
+the system has one).
 
 ``ELEMENT`` is the name of a body, joint, geom or actuator; ``FIELD`` an
 attribute of that MjSpec element (``mass``, ``ipos[2]``, ``inertia[1]``,
@@ -142,9 +143,9 @@ def build_variants(base: Path, axes: list[Axis], aliases: dict, validate) -> lis
 
 def _run_variant(task):
     system_name, path, scenario = task
-    from .systems import get_system
+    from .systems import get_system, run_quick
     t0 = time.perf_counter()
-    records = get_system(system_name).run(path, scenario, quick=True)
+    records = run_quick(get_system(system_name), path, scenario)
     return [r.to_json() for r in records], time.perf_counter() - t0
 
 
@@ -158,7 +159,8 @@ def run_sweep(system, base: Path, axes: list[Axis], scenario: str, out: Path, *,
     if out.exists() and any(out.iterdir()) and not (out / "sweep.json").exists():
         raise SweepError(f"{out}: exists, is not empty and holds no previous sweep; choose another --out")
     aliases = getattr(system, "SWEEP_ALIASES", {})
-    variants = build_variants(Path(base), axes, aliases, system.validate_model)
+    from .systems import validator
+    variants = build_variants(Path(base), axes, aliases, validator(system))
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".sweep-", dir=out.parent))
     try:

@@ -12,7 +12,7 @@ from pathlib import Path
 from .errors import OutsideAnalyticModel
 from .parallel import run_tasks
 from .records import ReportSection
-from .systems import get_system, recognise
+from .systems import get_system, recognise, run_quick
 
 VARIANTS = Path(__file__).resolve().parents[1] / "models_xml" / "variants"
 
@@ -27,7 +27,7 @@ def _first_comment_line(path: Path) -> str:
 def _run(path: str):
     system = get_system(recognise(path))
     try:
-        return system.NAME, system.run(path, None, quick=True), None
+        return system.NAME, run_quick(system, path, None), None
     except OutsideAnalyticModel as exc:
         return system.NAME, [], exc.message
 

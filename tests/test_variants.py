@@ -10,7 +10,7 @@ from __future__ import annotations
 import pytest
 
 from crossval.errors import OutsideAnalyticModel
-from crossval.systems import get_system, recognise
+from crossval.systems import get_system, recognise, run_quick
 
 
 @pytest.mark.parametrize("scenario_index", [0, 1])
@@ -20,7 +20,7 @@ def test_variant_cross_validates(variant_file, scenario_index):
         pytest.skip(f"{system.NAME} has only {len(system.SCENARIOS)} scenario(s)")
     scenario = system.SCENARIOS[scenario_index]
     try:
-        records = system.run(variant_file, scenario, quick=True)
+        records = run_quick(system, variant_file, scenario)
     except OutsideAnalyticModel as exc:
         pytest.skip(f"outside the analytic model: {exc}")
     failed = [f"{r.candidate} vs {r.reference}: {r.metric} = {r.value:.3e} (tolerance {r.tolerance})"

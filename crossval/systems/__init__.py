@@ -47,3 +47,24 @@ def recognise(path) -> str:
         raise ModelError(path, "not recognised as any system; closest is "
                          f"{near[0]}, which needs {', '.join(near[1])}")
     raise ModelError(path, f"matches several systems: {[h[0] for h in hits]}")
+
+
+def run_quick(system: ModuleType, path, scenario):
+    """``system.run(path, scenario)``, in its quick mode where the system has one."""
+    import inspect
+
+    if "quick" in inspect.signature(system.run).parameters:
+        return system.run(path, scenario, quick=True)
+    return system.run(path, scenario)
+
+
+def validator(system: ModuleType):
+    """The system's ``validate_model(model, label)``, or a check that it has the required names."""
+    if hasattr(system, "validate_model"):
+        return system.validate_model
+
+    def validate(model, label):
+        from crossval.mjcf import require
+        require(model, label, **system.REQUIRED_NAMES)
+
+    return validate

@@ -1,0 +1,841 @@
+"""Cross-validation of the Sphericle: analytic models (analytic.sphericle) vs MuJoCo.
+
+Scenarios
+---------
+straight   : smooth u_f pulse, u_tau = 0; shell position, angular velocity, cart pitch;
+             small-input variant also against the linearized longitudinal model.
+turning    : forward pulse then a u_tau step, 10 s of 3D nonholonomic motion through
+             large shell rotations; floor track, quasi-velocities, orientations, and the
+             convergence of the track error with the MuJoCo timestep.
+kinematic  : slow motion; the kinematic model (eq. 3, global form) fed with the cart's
+             measured u1 = -rho w_uy, u2 = w_uz; shell position and orientation.
+free_swing : no input, cart released tilted; energy conservation on both sides.
+
+Protocol: zero-order hold with control period PERIOD = 0.01 s (an integer number of
+MuJoCo steps); open-loop inputs sampled at period midpoints; the analytic integrator
+(DOP853, rtol 1e-10) is restarted at each boundary with the held value. MuJoCo runs
+the MJCF exactly as loaded; only the timestep-convergence study changes
+``opt.timestep`` (on its own copy of the model, reported as such).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from analytic.sphericle import dynamics as dyn
+from analytic.sphericle import kinematics as kin
+from analytic.sphericle import linear as lin
+from analytic.sphericle import paper
+from analytic.sphericle.derivation import PARAM_NAMES, kane_at, quadratic_coefficients
+from analytic.sphericle.params import Params
+from analytic.sphericle.rotations import (cart_chart, cart_rotation, quat_mul, quat_to_mat,
+                                          rotation_angle, mat_to_quat)
+from crossval.errors import ModelError, SimulationError
+from crossval.mjcf import check_data, load_model
+from crossval.records import CaseRecord, Erratum, ReportSection, judge
+
+NAME = "sphericle"
+DEFAULT_MODEL = Path(__file__).resolve().parents[2] / "models_xml" / "sphericle.xml"
+SCENARIOS = ("straight", "turning", "kinematic", "free_swing")
+
+PERIOD = 0.01          # s, control period (ZOH)
+SETTLE = 0.2           # s, MuJoCo settles its contact penetration before t = 0
+CONVERGENCE_STEPS = (1e-3, 5e-4, 2.5e-4)   # s, extra MuJoCo timesteps of the study
+
+# ----------------------------------------------------------------------------
+# Tolerances, each with its reason. implicitfast is first order: the global error of
+# a smooth observable is c * dt. The constants c (max error / dt over the scenario
+# window) were measured with a timestep sweep dt = 1e-3, 5e-4, 2.5e-4, 1e-4 s and are
+# constant to 2 % across it (turning, 10 s: track 1.57 m/s, w_s 5.6 rad/s^2,
+# (w_uy, w_uz) 1.83 rad/s^2, shell / cart orientation 4.8 / 5.7 rad/s; straight,
+# 6 s: x 0.075 m/s, cart pitch 0.153 rad/s; see notes/sphericle.md). Each tolerance
+# is 1.5 x c x dt at the MJCF timestep dt = 1e-4 s, so a modelling error of that size
+# or the loss of first-order convergence fails.
+# Contact softness: penetration ~7.4e-7 m makes the rolling radius rho - 3.7e-7 m
+# (relative 2.5e-6: 2.5e-6 m per m of travel, 2.5e-6 |w| in angular rates); the
+# noslip post-solver leaves a contact-point slip speed < 1e-7 m/s and a spin rate
+# ~1e-9 rad/s; the side-slip damper (kv = 1e6) leaves |w_ux| < 1e-6 rad/s (cart offset
+# < rho * 3e-6 rad = 5e-7 m). These set a floor of a few 1e-6 (visible in the
+# straight roll's angular velocity), below the integrator error elsewhere.
+# ----------------------------------------------------------------------------
+TOL = {
+    ("turning", "track_8s_max_abs_m"): (1e-4, "issue aim; first order c*dt with c = 0.69 m/s over 8 s: 6.9e-5 m"),
+    ("turning", "shell_angvel_max_abs_rad_s"): (8.5e-4, "1.5 c dt, c = 5.6 rad/s^2"),
+    ("turning", "cart_relrate_max_abs_rad_s"): (2.8e-4, "1.5 c dt, c = 1.83 rad/s^2"),
+    ("turning", "shell_orientation_max_rad"): (7.2e-4, "1.5 c dt, c = 4.8 rad/s"),
+    ("turning", "cart_orientation_max_rad"): (8.5e-4, "1.5 c dt, c = 5.7 rad/s"),
+    ("turning", "convergence_order"): (0.9, "implicitfast is first order: slope of log error vs log dt >= 0.9"),
+    ("straight", "shell_x_max_abs_m"): (1.5e-5, "1.5 c dt, c = 0.075 m/s, + rolling-radius floor 2.5e-6/m"),
+    ("straight", "shell_angvel_max_abs_rad_s"): (1e-5, "c dt = 1.4e-6 (c = 0.014 rad/s^2) + contact floor "
+                                                        "2.5e-6 |w| (|w| <= 1.6 rad/s), x 1.5"),
+    ("straight", "cart_pitch_max_abs_rad"): (2.3e-5, "1.5 c dt, c = 0.153 rad/s"),
+    ("free_swing", "energy_rel_drift_analytic"): (1e-8, "DOP853 rtol 1e-10 over 500 restarts"),
+    ("free_swing", "energy_rel_drift_mujoco"): (9.8e-4, "first-order implicitfast energy error c dt, "
+                                                         "c = 6.55 1/s (1.30e-3, 6.55e-4, 3.3e-4 at dt = 2e-4, "
+                                                         "1e-4, 5e-5 s), x 1.5; damper loss kv w_ux^2 < 3 % of it"),
+}
+
+
+# ----------------------------------------------------------------------------
+# Input signals (one object feeds both sides)
+# ----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Pulse:
+    """u(t) = amp * sin^2(pi (t - t0) / width) on [t0, t0 + width], else 0."""
+    amp: float
+    t0: float
+    width: float
+
+    def __call__(self, t):
+        t = np.asarray(t, float)
+        s = np.clip((t - self.t0) / self.width, 0.0, 1.0)
+        return self.amp * np.sin(np.pi * s) ** 2
+
+
+@dataclass(frozen=True)
+class Step:
+    """u(t) = amp for t >= t0."""
+    amp: float
+    t0: float
+
+    def __call__(self, t):
+        return np.where(np.asarray(t, float) >= self.t0, self.amp, 0.0)
+
+
+@dataclass(frozen=True)
+class Signal:
+    """Inputs (u_f [N], u_tau [N m]) as functions of time; ZOH at period midpoints."""
+    forward: object
+    turn: object
+    duration: float
+
+    def held(self, period: float = PERIOD) -> np.ndarray:
+        n = int(round(self.duration / period))
+        tm = (np.arange(n) + 0.5) * period
+        return np.column_stack([self.forward(tm), self.turn(tm)])
+
+
+def _zero(t):
+    return np.zeros_like(np.asarray(t, float))
+
+
+SIGNALS = {
+    "straight": Signal(Pulse(1.0, 0.0, 1.0), _zero, 6.0),
+    "straight_small": Signal(Pulse(0.1, 0.0, 1.0), _zero, 6.0),
+    "turning": Signal(Pulse(1.2, 0.0, 1.0), Step(5e-4, 1.0), 10.0),
+    "kinematic": Signal(Pulse(0.15, 0.0, 3.0), Step(2e-4, 1.0), 10.0),
+}
+
+
+# ----------------------------------------------------------------------------
+# MuJoCo side
+# ----------------------------------------------------------------------------
+@dataclass
+class MujocoRun:
+    """MuJoCo samples; ``states`` at period boundaries in the analytic layout."""
+    time: np.ndarray
+    states: np.ndarray
+    u1u2: np.ndarray            # per-period mean of (-rho w_uy, w_uz) (odometry)
+    side_slip_rate: np.ndarray  # |w_ux| per step [rad/s]
+    spin_rate: np.ndarray       # |w_sz| per step [rad/s]
+    slip_speed: np.ndarray      # horizontal contact-point speed per step [m/s]
+    penetration: np.ndarray     # per step [m]
+    energy: np.ndarray          # mechanical energy at boundaries [J]
+    timestep: float
+    wall_s: float
+
+
+def _ids(model):
+    return model.body("shell").id, model.body("cart").id, model.actuator("drive_forward").id, \
+        model.actuator("drive_turn").id
+
+
+def _state_from(qpos, qvel) -> np.ndarray:
+    """Analytic-layout state from MuJoCo qpos (11) / qvel (9)."""
+    s = np.empty(14)
+    s[:2] = qpos[:2]
+    s[2:6] = qpos[3:7]
+    s[6:10] = quat_mul(qpos[3:7], qpos[7:11])        # cart world = shell (x) ball
+    w = quat_to_mat(qpos[3:7]) @ qvel[3:6]          # free joint: local angular velocity
+    s[10:12] = w[:2]
+    s[12:14] = qvel[7:9]                            # ball joint: relative, cart frame
+    return s
+
+
+def _mechanical_energy(model, params, qpos, qvel) -> float:
+    """T + V of the MuJoCo state from its own coordinates (shell + cart, incl. the
+    vertical shell motion and the side slip the analytic model forbids)."""
+    shell, cart, _, _ = _ids(model)
+    rs = quat_to_mat(qpos[3:7])
+    ru = rs @ quat_to_mat(qpos[7:11])
+    w_s = rs @ qvel[3:6]
+    w_u = w_s + ru @ qvel[6:9]
+    d = ru @ model.body_ipos[cart]
+    v_u = qvel[0:3] + np.cross(w_u, d)
+    wb = ru.T @ w_u
+    g = params.gravity
+    t = (0.5 * model.body_mass[shell] * qvel[0:3] @ qvel[0:3] + 0.5 * params.shell_inertia * w_s @ w_s
+         + 0.5 * model.body_mass[cart] * v_u @ v_u + 0.5 * wb @ (model.body_inertia[cart] * wb))
+    v = g * (model.body_mass[shell] * qpos[2] + model.body_mass[cart] * (qpos[2] + d[2]))
+    return float(t + v)
+
+
+def run_mujoco(model: mujoco.MjModel, path, params: Params, inputs: np.ndarray,
+               cart_quat0=None, period: float = PERIOD) -> MujocoRun:
+    """Settle, then run with ``inputs`` held per period; raise on any MuJoCo warning."""
+    dt = model.opt.timestep
+    nsub = int(round(period / dt))
+    if abs(nsub * dt - period) > 1e-12 * period:
+        raise SimulationError(path, f"control period {period} s is not a multiple of timestep {dt} s")
+    data = mujoco.MjData(model)
+    _, _, a_f, a_t = _ids(model)
+    for _ in range(int(round(SETTLE / dt))):
+        mujoco.mj_step(model, data)
+    check_data(model, data, path)
+    data.qvel[:] = 0.0
+    data.qpos[:2] = 0.0
+    if cart_quat0 is not None:
+        data.qpos[7:11] = cart_quat0
+    data.time = 0.0
+    n = len(inputs)
+    qp = np.empty((n * nsub + 1, model.nq))
+    qv = np.empty((n * nsub + 1, model.nv))
+    qp[0], qv[0] = data.qpos, data.qvel
+    t0 = time.perf_counter()
+    i = 0
+    for k in range(n):
+        data.ctrl[a_f], data.ctrl[a_t] = inputs[k]
+        for _ in range(nsub):
+            mujoco.mj_step(model, data)
+            i += 1
+            qp[i], qv[i] = data.qpos, data.qvel
+        if k % 100 == 99:
+            check_data(model, data, path)
+    check_data(model, data, path)
+    wall = time.perf_counter() - t0
+    b = np.arange(0, n * nsub + 1, nsub)
+    states = np.array([_state_from(qp[j], qv[j]) for j in b])
+    rho = params.shell_radius
+    u1u2 = np.column_stack([(-rho * qv[1:, 7]).reshape(n, nsub).mean(1), qv[1:, 8].reshape(n, nsub).mean(1)])
+    # constraint violations at every step
+    w_world = _world_omega(qp[:, 3:7], qv[:, 3:6])
+    pen = rho - qp[:, 2]
+    arm = -(rho - pen / 2)                        # contact point below the centre
+    vc = qv[:, 0:3] + np.cross(w_world, np.column_stack([0 * pen, 0 * pen, arm]))
+    energy = np.array([_mechanical_energy(model, params, qp[j], qv[j]) for j in b])
+    return MujocoRun(b * dt, states, u1u2, np.abs(qv[:, 6]), np.abs(w_world[:, 2]),
+                     np.hypot(vc[:, 0], vc[:, 1]), pen, energy, dt, wall)
+
+
+def _world_omega(quats, w_local):
+    """Rotate local angular velocities to the world, vectorized."""
+    w, x, y, z = quats.T
+    r = np.empty((len(w), 3, 3))
+    r[:, 0, 0] = 1 - 2 * (y * y + z * z); r[:, 0, 1] = 2 * (x * y - w * z); r[:, 0, 2] = 2 * (x * z + w * y)
+    r[:, 1, 0] = 2 * (x * y + w * z); r[:, 1, 1] = 1 - 2 * (x * x + z * z); r[:, 1, 2] = 2 * (y * z - w * x)
+    r[:, 2, 0] = 2 * (x * z - w * y); r[:, 2, 1] = 2 * (y * z + w * x); r[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return np.einsum("nij,nj->ni", r, w_local)
+
+
+# ----------------------------------------------------------------------------
+# Comparisons
+# ----------------------------------------------------------------------------
+def _orientation_errors(sa, sb):
+    rs = np.array([rotation_angle(quat_to_mat(a), quat_to_mat(b)) for a, b in zip(sa[:, 2:6], sb[:, 2:6])])
+    ru = np.array([rotation_angle(quat_to_mat(a), quat_to_mat(b)) for a, b in zip(sa[:, 6:10], sb[:, 6:10])])
+    return rs, ru
+
+
+def _cart_pitch(states):
+    return np.array([cart_chart(quat_to_mat(q))[1] for q in states[:, 6:10]])
+
+
+def _cart_tilt(states):
+    """Angle between the cart's radial axis e3 and the vertical [rad]."""
+    return np.array([np.arccos(np.clip(quat_to_mat(q)[2, 2], -1, 1)) for q in states[:, 6:10]])
+
+
+def _rms(x):
+    return float(np.sqrt(np.mean(np.asarray(x) ** 2)))
+
+
+def _rec(scenario, reference, candidate, metric, value, wall, note="", tol_key=None, bound="max"):
+    tol, reason = TOL.get((scenario, tol_key or metric), (None, ""))
+    return judge(NAME, scenario, reference, candidate, metric, value, tol, wall, bound=bound,
+                 note="; ".join(x for x in (reason, note) if x))
+
+
+def _load(model_path):
+    path = Path(model_path) if model_path is not None else DEFAULT_MODEL
+    model = load_model(path)
+    return path, model, Params.from_model(model, path)
+
+
+def constraint_records(scenario, m: MujocoRun, params: Params, wall) -> list[CaseRecord]:
+    """Constraint violations of the MuJoCo model (informational: no tolerance is
+    meaningful beyond 'small against the compared differences', so reported only)."""
+    side_angle = float(np.sum(m.side_slip_rate[1:]) * m.timestep)
+    late = slice(int(round(0.01 / m.timestep)), None)
+    return [
+        judge(NAME, scenario, "constraint", "mujoco", "side_slip_rate_max_rad_s", m.side_slip_rate.max(), None, wall,
+              note=f"|w_ux| of the cart (no-side-slip damper kv={params.side_slip_damping:g} N m s/rad)"),
+        judge(NAME, scenario, "constraint", "mujoco", "side_slip_angle_abs_integral_rad", side_angle, None, wall,
+              note="integral of |w_ux| dt; cart lateral offset <= rho * this"),
+        judge(NAME, scenario, "constraint", "mujoco", "spin_rate_max_rad_s", m.spin_rate.max(), None, wall,
+              note="|w_sz| (torsional friction + noslip)"),
+        judge(NAME, scenario, "constraint", "mujoco", "contact_slip_speed_max_m_s", m.slip_speed[1:].max(), None, wall,
+              note="horizontal speed of the shell point at the contact"),
+        judge(NAME, scenario, "constraint", "mujoco", "penetration_max_m", m.penetration.max(), None, wall,
+              note="rolling radius is rho - penetration/2"),
+        judge(NAME, scenario, "constraint", "mujoco", "contact_slip_speed_max_after_10ms_m_s",
+              m.slip_speed[late].max(), None, wall,
+              note="excludes the first 10 ms: MuJoCo builds the contact forces over ~10 steps after a "
+                   "release from a non-equilibrium state (free_swing)"),
+        judge(NAME, scenario, "constraint", "mujoco", "spin_rate_max_after_10ms_rad_s",
+              m.spin_rate[late].max(), None, wall, note="excludes the first 10 ms"),
+    ]
+
+
+# ---------------------------------------------------------------- scenarios ---
+def _scenario_straight(path, model, params, store=None):
+    out = []
+    sig = SIGNALS["straight"]
+    u = sig.held()
+    t0 = time.perf_counter()
+    m = run_mujoco(model, path, params, u)
+    a = dyn.simulate_zoh(params, m.states[0], u, PERIOD)
+    wall = time.perf_counter() - t0
+    dx = np.abs(a.states[:, :2] - m.states[:, :2]).max(1)
+    dnu = np.abs(a.states[:, 10:12] - m.states[:, 10:12]).max(1)
+    dpitch = np.abs(_cart_pitch(a.states) - _cart_pitch(m.states))
+    ref, cand = "analytic:dynamic", "mujoco"
+    out += [_rec("straight", ref, cand, "shell_x_max_abs_m", dx.max(), wall),
+            judge(NAME, "straight", ref, cand, "shell_x_rms_m", _rms(dx), None, wall),
+            _rec("straight", ref, cand, "shell_angvel_max_abs_rad_s", dnu.max(), wall),
+            judge(NAME, "straight", ref, cand, "shell_angvel_rms_rad_s", _rms(dnu), None, wall),
+            _rec("straight", ref, cand, "cart_pitch_max_abs_rad", dpitch.max(), wall),
+            judge(NAME, "straight", ref, cand, "cart_pitch_rms_rad", _rms(dpitch), None, wall)]
+    out += constraint_records("straight", m, params, wall)
+    # small input: linearized longitudinal model (force input) against MuJoCo
+    sig_s = SIGNALS["straight_small"]
+    us = sig_s.held()
+    t0 = time.perf_counter()
+    ms = run_mujoco(model, path, params, us)
+    xi_lin = simulate_longitudinal(params, us[:, 0])
+    xi_mj = longitudinal_state(ms.states, params)
+    wall = time.perf_counter() - t0
+    pitch_max = float(np.abs(xi_mj[:, 0] - xi_mj[:, 1]).max())
+    dth = np.abs(xi_lin[:, 0] - xi_mj[:, 0]) * params.shell_radius
+    dpi = np.abs((xi_lin[:, 0] - xi_lin[:, 1]) - (xi_mj[:, 0] - xi_mj[:, 1]))
+    # tolerance: the neglected terms are relative O(beta^2) (sin b - b ~ b^3/6,
+    # centrifugal l b'^2), bound beta_max^2 * signal peak, plus the integrator error,
+    # which scales with the input amplitude in this linear regime: 1.5 * (0.1 c) * dt
+    # with the 1 N pulse's c (x: 0.075 m/s, pitch: 0.153 rad/s).
+    scale = SIGNALS["straight_small"].forward.amp / SIGNALS["straight"].forward.amp
+    tol_x = pitch_max ** 2 * np.abs(xi_mj[:, 0]).max() * params.shell_radius + 1.5 * scale * 0.075 * ms.timestep
+    tol_p = pitch_max ** 3 + 1.5 * scale * 0.153 * ms.timestep
+    out += [judge(NAME, "straight", "analytic:linear_longitudinal", "mujoco", "small_shell_x_max_abs_m",
+                  dth.max(), tol_x, wall,
+                  note=f"0.1 N pulse, |beta|max={pitch_max:.3g} rad; tol = beta_max^2 rho theta_max + 1.5 (0.1 c) dt"),
+            judge(NAME, "straight", "analytic:linear_longitudinal", "mujoco", "small_cart_pitch_max_abs_rad",
+                  dpi.max(), tol_p, wall, note="tol = beta_max^3 + 1.5 (0.1 c) dt, c = 0.153 rad/s")]
+    if store is not None:
+        store["straight"] = dict(m=m, a=a, ms=ms, xi_lin=xi_lin, xi_mj=xi_mj)
+    return out
+
+
+def longitudinal_state(states, params):
+    """xi = [theta, alpha, theta', alpha'] from full states (straight motion along x).
+
+    theta from the contact-point x (x = rho theta), beta = cart pitch, alpha = theta - beta.
+    """
+    th = states[:, 0] / params.shell_radius
+    be = _cart_pitch(states)
+    return np.column_stack([th, th - be, states[:, 11], -states[:, 12]])
+
+
+def simulate_longitudinal(params, u_f, mu_theta=0.0):
+    """Exact ZOH discretization of the linear longitudinal (force-input) model."""
+    from scipy.linalg import expm
+    a, b = lin.longitudinal_numeric(params, mu_theta, "force")
+    n = a.shape[0]
+    big = np.zeros((n + 1, n + 1))
+    big[:n, :n], big[:n, n:] = a * PERIOD, b * PERIOD
+    e = expm(big)
+    ad, bd = e[:n, :n], e[:n, n:]
+    xi = np.zeros((len(u_f) + 1, n))
+    for k, uk in enumerate(u_f):
+        xi[k + 1] = ad @ xi[k] + (bd * uk).ravel()
+    return xi
+
+
+def _scenario_turning(path, model, params, store=None):
+    out = []
+    sig = SIGNALS["turning"]
+    u = sig.held()
+    t0 = time.perf_counter()
+    m = run_mujoco(model, path, params, u)
+    t_mj = m.wall_s
+    t1 = time.perf_counter()
+    a = dyn.simulate_zoh(params, m.states[0], u, PERIOD)
+    t_an = time.perf_counter() - t1
+    wall = time.perf_counter() - t0
+    ref, cand = "analytic:dynamic", "mujoco"
+    track = np.hypot(*(a.states[:, :2] - m.states[:, :2]).T)
+    i8 = int(round(8.0 / PERIOD))
+    dist8 = float(np.sum(np.hypot(*np.diff(a.states[:i8 + 1, :2], axis=0).T)))
+    dnu = np.abs(a.states[:, 10:14] - m.states[:, 10:14])
+    es, eu = _orientation_errors(a.states, m.states)
+    v_an = np.array([quat_to_mat(q)[2, 2] for q in a.states[:, 2:6]])
+    out += [
+        _rec("turning", ref, cand, "track_8s_max_abs_m", track[:i8 + 1].max(), wall,
+             note=f"travel over 8 s = {dist8:.3f} m"),
+        judge(NAME, "turning", ref, cand, "track_8s_rms_m", _rms(track[:i8 + 1]), None, wall),
+        judge(NAME, "turning", ref, cand, "track_10s_max_abs_m", track.max(), None, wall),
+        _rec("turning", ref, cand, "shell_angvel_max_abs_rad_s", dnu[:, :2].max(), wall),
+        judge(NAME, "turning", ref, cand, "shell_angvel_rms_rad_s", _rms(dnu[:, :2]), None, wall),
+        _rec("turning", ref, cand, "cart_relrate_max_abs_rad_s", dnu[:, 2:].max(), wall),
+        judge(NAME, "turning", ref, cand, "cart_relrate_rms_rad_s", _rms(dnu[:, 2:]), None, wall),
+        _rec("turning", ref, cand, "shell_orientation_max_rad", es.max(), wall),
+        judge(NAME, "turning", ref, cand, "shell_orientation_rms_rad", _rms(es), None, wall),
+        _rec("turning", ref, cand, "cart_orientation_max_rad", eu.max(), wall),
+        judge(NAME, "turning", ref, cand, "cart_orientation_rms_rad", _rms(eu), None, wall),
+        judge(NAME, "turning", "analytic:dynamic", "analytic:dynamic", "shell_rotation_total_rad",
+              float(np.sum([rotation_angle(quat_to_mat(p), quat_to_mat(q)) for p, q in
+                            zip(a.states[:-1, 2:6], a.states[1:, 2:6])])), None, wall,
+              note="total rotation angle of the shell (large rotations exercised)"),
+        judge(NAME, "turning", "analytic:dynamic", "analytic:dynamic", "chart_v_max_abs_rad",
+              float(np.max(np.abs(np.arcsin(np.clip(-v_an, -1, 1))))), None, wall,
+              note="|v| of the (u, v, psi) chart reached (pi/2 = 1.571 is the singularity)"),
+        judge(NAME, "turning", "timing", "analytic", "analytic_wall_s", t_an, None, t_an),
+        judge(NAME, "turning", "timing", "mujoco", "mujoco_wall_s", t_mj, None, t_mj),
+    ]
+    # the paper's printed N (no nu_j^2 terms): must be clearly detected by the comparison
+    t1 = time.perf_counter()
+    a_pn = dyn.simulate_zoh(params, m.states[0], u[:i8], PERIOD, printed_n=True)
+    track_pn = np.hypot(*(a_pn.states[:, :2] - m.states[:i8 + 1, :2]).T)
+    out.append(judge(NAME, "turning", "analytic:dynamic(printed N)", cand, "track_8s_max_abs_m",
+                     track_pn.max(), 100 * TOL[("turning", "track_8s_max_abs_m")][0],
+                     time.perf_counter() - t1, bound="min",
+                     note="deliberately wrong variant (N_i(j,j) = 0 as printed): its track difference must "
+                          "exceed 100x the aim, i.e. the comparison detects the erratum"))
+    out += constraint_records("turning", m, params, wall)
+    # convergence against the MuJoCo timestep (study: copies of the model with other dt)
+    t0 = time.perf_counter()
+    dts, errs = [m.timestep], [track[:i8 + 1].max()]
+    for dt in CONVERGENCE_STEPS:
+        mc = mujoco.MjModel.from_xml_path(str(path))
+        mc.opt.timestep = dt
+        r = run_mujoco(mc, path, params, u[:i8])
+        dts.append(dt)
+        errs.append(np.hypot(*(a.states[:i8 + 1, :2] - r.states[:, :2]).T).max())
+    order = np.polyfit(np.log(dts), np.log(errs), 1)[0]
+    wall_c = time.perf_counter() - t0
+    for dt, e in sorted(zip(dts, errs)):
+        out.append(judge(NAME, "turning", ref, f"mujoco(dt={dt:g})", "track_8s_max_abs_m", e, None, wall_c,
+                         note="timestep convergence study"))
+    out.append(_rec("turning", ref, "mujoco(dt sweep)", "convergence_order", order, wall_c, bound="min",
+                    note=f"least-squares slope of log(track error) vs log(dt) over dt={sorted(dts)}"))
+    if store is not None:
+        store["turning"] = dict(m=m, a=a, dts=dts, errs=errs, order=order, a_pn=a_pn)
+    return out
+
+
+def _scenario_kinematic(path, model, params, store=None):
+    sig = SIGNALS["kinematic"]
+    u = sig.held()
+    t0 = time.perf_counter()
+    m = run_mujoco(model, path, params, u)
+    s0 = m.states[0]
+    r_s0 = quat_to_mat(s0[2:6])
+    from analytic.sphericle.rotations import shell_chart
+    q0 = np.array([s0[0], s0[1], *shell_chart(r_s0), cart_chart(quat_to_mat(s0[6:10]))[2]])
+    k = kin.integrate_global(q0, m.u1u2[:, 0], m.u1u2[:, 1], PERIOD, params.shell_radius)
+    wall = time.perf_counter() - t0
+    track = np.hypot(*(k["xy"] - m.states[:, :2]).T)
+    es = np.array([rotation_angle(r, quat_to_mat(q)) for r, q in zip(k["R_s"], m.states[:, 2:6])])
+    tilt = _cart_tilt(m.states)
+    rho = params.shell_radius
+    # quasi-static error bound: the kinematic model puts the cart at the bottom; a cart
+    # tilted by tau displaces the contact point by rho*tau relative to the odometry
+    # (exact in the planar case: x = int u1 dt + rho beta); the orientation error is the
+    # same angle tau.
+    tol_x = 1.5 * rho * tilt.max()
+    tol_r = 1.5 * tilt.max()
+    ref, cand = "analytic:kinematic(u1,u2 measured)", "mujoco"
+    out = [judge(NAME, "kinematic", ref, cand, "track_max_abs_m", track.max(), tol_x, wall,
+                 note=f"tol = 1.5 rho * max cart tilt ({tilt.max():.3g} rad): quasi-static assumption"),
+           judge(NAME, "kinematic", ref, cand, "track_rms_m", _rms(track), None, wall),
+           judge(NAME, "kinematic", ref, cand, "shell_orientation_max_rad", es.max(), tol_r, wall,
+                 note="tol = 1.5 * max cart tilt"),
+           judge(NAME, "kinematic", ref, cand, "shell_orientation_rms_rad", _rms(es), None, wall),
+           judge(NAME, "kinematic", "mujoco", "mujoco", "cart_tilt_max_rad", tilt.max(), None, wall)]
+    out += constraint_records("kinematic", m, params, wall)
+    if store is not None:
+        store["kinematic"] = dict(m=m, k=k, track=track, es=es)
+    return out
+
+
+FREE_SWING_TILT = (0.3, 0.2, 0.0)   # initial cart roll, pitch, yaw [rad]
+
+
+def _scenario_free_swing(path, model, params, store=None):
+    n = int(round(5.0 / PERIOD))
+    u = np.zeros((n, 2))
+    q0 = mat_to_quat(cart_rotation(*FREE_SWING_TILT))
+    t0 = time.perf_counter()
+    m = run_mujoco(model, path, params, u, cart_quat0=q0)
+    a = dyn.simulate_zoh(params, m.states[0], u, PERIOD)
+    wall = time.perf_counter() - t0
+    e_an = np.array([dyn.energy(s, params) for s in a.states])
+    scale = params.cart_mass * params.gravity * params.pendulum_length * (1 - np.cos(0.3) * np.cos(0.2))
+    drift_an = float(np.ptp(e_an) / scale)
+    drift_mj = float(np.abs(m.energy - m.energy[0]).max() / scale)
+    track = np.hypot(*(a.states[:, :2] - m.states[:, :2]).T)
+    out = [_rec("free_swing", "analytic:dynamic", "analytic:dynamic", "energy_rel_drift_analytic", drift_an, wall,
+                note="max-min of T+V over 5 s / initial swing energy"),
+           _rec("free_swing", "mujoco", "mujoco", "energy_rel_drift_mujoco", drift_mj, wall,
+                note="max |E(t)-E(0)| over 5 s / initial swing energy"),
+           judge(NAME, "free_swing", "analytic:dynamic", "mujoco", "track_max_abs_m", track.max(), None, wall)]
+    out += constraint_records("free_swing", m, params, wall)
+    if store is not None:
+        store["free_swing"] = dict(m=m, a=a, e_an=e_an)
+    return out
+
+
+_RUNNERS = {"straight": _scenario_straight, "turning": _scenario_turning,
+            "kinematic": _scenario_kinematic, "free_swing": _scenario_free_swing}
+
+
+def run(model_path=None, scenario=None, _store=None) -> list[CaseRecord]:
+    """Run one scenario (or all) on the given MJCF; return judged records."""
+    if scenario is not None and scenario not in SCENARIOS:
+        raise ValueError(f"unknown sphericle scenario {scenario!r}; choose from {SCENARIOS}")
+    path, model, params = _load(model_path)
+    out = []
+    for sc in (SCENARIOS if scenario is None else (scenario,)):
+        out += _RUNNERS[sc](path, model, params, _store)
+    return out
+
+
+# ----------------------------------------------------------------------------
+# Errata and derivation checks
+# ----------------------------------------------------------------------------
+def _paper_assumption(params):
+    """The print's assumptions: h = 0, I_ux = I_uy = 0 (found by the comparison)."""
+    return params.replace(com_offset=0.0, cart_inertia=(0.0, 0.0, params.cart_inertia[2]))
+
+
+def _ptuple(params):
+    v = params.symbol_values()
+    return tuple(v[k] for k in PARAM_NAMES)
+
+
+def errata(params: Params, n_states: int = 20, seed: int = 0) -> tuple[list[Erratum], list[CaseRecord]]:
+    """Compare printed formulas with the derivation at seeded random states."""
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    pp = _paper_assumption(params)
+    P0, Pfull = _ptuple(pp), _ptuple(params)
+    ms, is_, mu, rho, iz, g = (params.shell_mass, params.shell_inertia, params.cart_mass,
+                               params.shell_radius, params.cart_inertia[2], params.gravity)
+    angles = rng.uniform(-1.4, 1.4, size=(n_states, 3))
+    err_m = np.zeros((4, 4))
+    err_m_full = np.zeros((4, 4))
+    err_g = 0.0
+    err_n: dict[str, list[float]] = {}
+    diag_max = np.zeros((4, 4))
+    scale_n = 0.0
+    for al, be, ga in angles:
+        r = cart_rotation(al, be, ga)
+        mb, _, n2 = kane_at(r, np.zeros(4), P0)
+        mbf, _, _ = kane_at(r, np.zeros(4), Pfull)
+        mp = paper.mbar_printed(al, be, ga, ms, is_, mu, rho, iz)
+        err_m = np.maximum(err_m, np.abs(mb - mp))
+        err_m_full = np.maximum(err_m_full, np.abs(mbf - mp))
+        err_g = max(err_g, np.abs(n2 - paper.gravity_printed(al, be, ga, mu, rho, g)).max())
+        c = quadratic_coefficients(lambda nu: kane_at(r, nu, P0)[1])
+        scale_n = max(scale_n, np.abs(c).max())
+        for key, vals in paper.n_entries_printed(al, be, ga, mu, rho, iz).items():
+            i, j, k = int(key[1]) - 1, int(key[3]) - 1, int(key[5]) - 1
+            e = [abs(c[i, j, k] - v) for v in vals]
+            err_n[key] = [max(x, y) for x, y in zip(err_n.get(key, [0.0] * len(vals)), e)]
+        for i in range(4):
+            for j in range(4):
+                diag_max[i, j] = max(diag_max[i, j], abs(c[i, j, j]))
+    m_scale = ms * rho ** 2 + is_
+    tol = 1e-12 * m_scale
+    rows: list[Erratum] = []
+
+    def row(item, printed, derived, verdict, evidence, source="sec. 3.1"):
+        rows.append(Erratum(NAME, source, item, printed, derived, verdict, evidence))
+
+    names = {(0, 0): "M11", (0, 1): "M12", (0, 2): "M13", (0, 3): "M14", (1, 1): "M22", (1, 2): "M23",
+             (1, 3): "M24", (2, 2): "M33", (2, 3): "M34", (3, 3): "M44"}
+    for (i, j), nm in names.items():
+        ok = err_m[i, j] <= tol
+        row(f"M-bar {nm}", "as printed (sec. 3.1)", "route A/B, h=0, I_ux=I_uy=0",
+            "agrees" if ok else "erratum",
+            f"max |derived - printed| = {err_m[i, j]:.2e} kg m^2 at {n_states} seeded random (alpha,beta,gamma); "
+            f"with our full I_u and h={params.com_offset:g} m the difference is {err_m_full[i, j]:.3g}")
+    row("M-bar: cart inertia", "only I_uz appears; M33 = M_u rho^2",
+        "M33 = M_u (rho-h)^2 + I_uy; I_ux, I_uy enter M11, M12, M13, M22, M23",
+        "erratum",
+        "the printed M-bar matches the derivation exactly only with I_ux = I_uy = 0 (and h = 0), although "
+        "sec. 3 states a general diagonal I_u; e.g. M33 lacks I_uy = "
+        f"{params.cart_inertia[1]:g} kg m^2 (compare M_u rho^2 = {mu * rho ** 2:g})")
+    row("gravity n''", "g rho M_u [s6 c7, s7, c6 s7 c8 - s6 s8, 0]", "same with rho -> rho - h",
+        "agrees" if err_g <= 1e-12 * mu * g * rho else "erratum",
+        f"max difference {err_g:.2e} N m (h = 0)")
+    row("potential V(q)", "V = -M_u g (k . r_u) = -M_u g rho c6 c7",
+        "V = +M_u g (k . r_u) = const - M_u g (rho-h) c6 c7", "ocr-noise",
+        "the final expression is right up to a constant; the sign of the middle term is inconsistent "
+        "with it (k . r_u = rho - rho c6 c7); n'' printed agrees with +M_u g k.r_u")
+    for key in sorted(err_n):
+        e = err_n[key]
+        best = int(np.argmin(e))
+        ok = e[best] <= 1e-12 * max(scale_n, 1e-300) + 1e-15
+        variant = "" if len(e) == 1 else f" (OCR variant {best + 1} of {len(e)}; other: {max(e):.2e})"
+        row(f"N {key}", "legible print" + variant, "coefficient of nu_j nu_k in n'_i (h=0, I_ux=I_uy=0)",
+            "agrees" if ok else "erratum", f"max |derived - printed| = {e[best]:.2e} (scale {scale_n:.2e})")
+    nz = [(i, j) for i in range(4) for j in range(4) if diag_max[i, j] > 1e-10 * scale_n]
+    drift_printed = _printed_n_energy_drift(params)
+    row("N_i(j,j) (squared terms)", "N_i(j,k) = 0 for j >= k (no nu_j^2 terms)",
+        "nonzero: " + ", ".join(f"N{i + 1}({j + 1},{j + 1}) up to {diag_max[i, j]:.3g}" for i, j in nz),
+        "erratum" if nz else "agrees",
+        "both derivation routes give centrifugal nu_j^2 terms; dropping them (printed N) breaks energy "
+        f"conservation: free swing relative energy drift {drift_printed:.2e} vs {1e-12:.0e}-level with them; "
+        "and our model with them matches MuJoCo (turning track <= 1e-4 m)")
+    # kinematics
+    q = rng.uniform(-1.2, 1.2, size=(n_states, 6))
+    viol_p = max(np.abs(kin.constraint_matrix(qq, rho) @ paper.g1_printed(qq, rho)).max() for qq in q)
+    viol_d = max(np.abs(kin.constraint_matrix(qq, rho) @ kin.input_fields(qq, rho)[0]).max() for qq in q)
+    row("eq. 3 g1, 4th entry (v')", "-sin(theta+psi) / (rho cos v)", "-sin(theta+psi) / rho", "erratum",
+        f"with the printed entry the paper's own constraints are violated: max |A g1| = {viol_p:.3g} m/s per "
+        f"m/s of u1 at random q; derived: {viol_d:.1e} (v' = cos psi w_sx - sin psi w_sy from J_s^-1). "
+        "Could be OCR repeating the denominator; the formula as read is wrong", source="sec. 2")
+    row("eq. 2 J_s", "J_s printed", "composition rule on eq. 1", "agrees",
+        "entry-wise equal; central differences of (dR_s/dt) R_s^T of eq. 1 agree to 1e-9 (tests)", source="sec. 2")
+    row("eq. 3 g2", "[0, 0, 0, 0, 1] (5 entries)", "[0, 0, 0, 0, 0, 1]", "ocr-noise",
+        "q has 6 entries; theta' = u2 is the only effect of u2", source="sec. 2")
+    row("eq. 12 J_u", "[[1,0,s_b],[0,c_a,-s_a c_b],[0,s_a,c_a c_b]]", "composition rule on R_x R_y R_z",
+        "agrees", "entry-wise equal at random angles (tests)", source="sec. 3")
+    # linearization and inputs
+    a0, b0 = lin.full_linearization(pp)
+    ap, bp = paper.linear_printed(ms, is_, mu, rho, iz, g)
+    row("linearized A (12x12)", "sec. 3.2 (garbled; our reading in paper.linear_printed)",
+        "route B at x = 0, h = 0, I_uy = 0", "agrees" if np.abs(a0 - ap).max() < 1e-9 else "erratum",
+        f"max entry difference {np.abs(a0 - ap).max():.2e}; with our h and I_uy the nu rows change "
+        "(h couples nu2 and nu3 through Mbar(0))", source="sec. 3.2")
+    row("linearized B", "nu3' = -u_f/(M_u rho), nu4' = u_tau/I_uz",
+        "Mbar(0)^-1 Fbar with Fbar_31 = -rho (u_f forward = +x_cart)",
+        "agrees" if np.abs(b0 - bp).max() < 1e-9 else "erratum",
+        f"max entry difference {np.abs(b0 - bp).max():.2e}", source="sec. 3.2")
+    row("F-bar sign of u_f", "Fbar = [0 0 rho 0; 0 0 0 1]^T", "Fbar_31 = -rho for u_f forward",
+        "erratum",
+        "with nu3 = w_uy, a cart driving forward (+x_cart, the unicycle direction of sec. 2) has "
+        "w_uy < 0; the print's own linear B (-1/(M_u rho)) is Mbar(0)^-1 Fbar only with -rho: the print "
+        "is internally inconsistent", source="sec. 3")
+    rank = lin.controllability_rank(params)
+    rank0 = lin.controllability_rank(pp)
+    row("rank [B AB ... A^11 B]", "6", f"{rank} (our parameters), {rank0} (h=0, I_uy=0)",
+        "agrees" if rank == 6 and rank0 == 6 else "erratum",
+        "exact rank with rational parameters (sympy); the uncontrollable part at x = 0 is the lateral "
+        "roll subsystem (alpha, nu1, y, v), psi, and x - rho u", source="sec. 3.2")
+    row("xi_4 of eq. 18", "xi_4 = -x_12", "xi_4 = -x_11 (alpha' = u' - beta' = nu2 - (nu2 + nu3) = -nu3)",
+        "erratum", "x_12 = nu4 = w_uz is the turn rate; d/dt (x_3 - x_7) = -x_11", source="sec. 3.2")
+    sym = lin.longitudinal_symbolic()
+    al_, bl_ = lin.longitudinal_numeric(params, mu_theta=0.7, kind="acc")
+    alp, blp = paper.longitudinal_printed(ms, is_, mu, rho, params.com_offset, params.cart_inertia[1], g, 0.7)
+    row("eq. 18 H and A31, A32", "H = M_s rho^2 + M_u h^2 + I_s + I_uy; -+M_u (rho-h) g / H",
+        "same (planar Lagrangian, theta eq. with alpha'' as input)",
+        "agrees" if abs(al_[2, 0] - alp[2, 0]) < 1e-12 * abs(alp[2, 0]) else "erratum",
+        f"A31 derived {al_[2, 0]:.6g}, printed {alp[2, 0]:.6g} 1/s^2; A32 {al_[2, 1]:.6g} vs {alp[2, 1]:.6g}",
+        source="sec. 3.2 eq. 18")
+    row("eq. 18 A33 (friction)", "+mu_theta / H", "-mu_theta / H", "erratum",
+        f"a dissipative torque -mu_theta theta' gives -mu_theta/H (derived {al_[2, 2]:.4g} vs printed "
+        f"{alp[2, 2]:.4g} at mu_theta = 0.7); the printed sign makes the friction anti-damping",
+        source="sec. 3.2 eq. 18")
+    row("eq. 18 B3", "-(M_u h (rho-h) + I_uy) / H", "(I_uy - M_u h (rho-h)) / H", "erratum",
+        f"derived {bl_[2, 0]:.5g}, printed {blp[2, 0]:.5g}; the reaction of the cart's own spin inertia on "
+        "the shell opposes the cart's absolute rotation b' = th' - al', so I_uy enters with +; "
+        "cross-checked against the 12-state linearization (tests)", source="sec. 3.2 eq. 18")
+    det = lin.longitudinal_ctrb_det()
+    det_ok = _same_expression(det, lin.longitudinal_ctrb_det_closed_form(), seed)
+    obs_generic = lin.longitudinal_observability_rank()
+    ctrl_rank, obs_rank = lin.longitudinal_ranks_exact(params, 0.0, "acc")
+    ctrl_rank_f, obs_rank_f = lin.longitudinal_ranks_exact(params, 0.0, "force")
+    row("eq. 18 controllable / observable", "completely controllable; observable with alpha', alpha, alpha-theta",
+        "det ctrb = -M_u g l [M_u g l (I_s + M_s rho^2 + M_u rho h)^2 + mu_theta^2 (I_uy - M_u h l)] / H^4"
+        f" (equals sympy's det: {det_ok}); rank ctrb = {ctrl_rank}, rank obsv = {obs_rank} (our parameters, mu_theta = 0); "
+        f"force-input variant: {ctrl_rank_f}, {obs_rank_f}; generic rank [C; CA] = {obs_generic}",
+        "agrees" if ctrl_rank == 4 and obs_rank == 4 and obs_generic == 4 else "erratum",
+        "the determinant is nonzero for every l = rho - h > 0 when mu_theta = 0; with mu_theta > 0 it "
+        "vanishes only on the surface M_u g l (I_s + M_s rho^2 + M_u rho h)^2 = mu_theta^2 (M_u h l - I_uy)", source="sec. 3.2 eq. 18")
+    wall = time.perf_counter() - t0
+    cases = [judge(NAME, "derivation", "paper", "analytic", "printed_Mbar_max_abs_kg_m2", err_m.max(), tol, wall,
+                   note="h=0, I_ux=I_uy=0 assumed; tol = 1e-12 * (M_s rho^2 + I_s): round-off"),
+             judge(NAME, "derivation", "analytic", "analytic", "ctrb_rank_12state", rank, 6, wall, bound="min",
+                   note="paper's claim: 6"),
+             judge(NAME, "derivation", "analytic", "analytic", "ctrb_rank_longitudinal", ctrl_rank, 4, wall,
+                   bound="min"),
+             judge(NAME, "derivation", "analytic", "analytic", "obsv_rank_longitudinal", obs_rank, 4, wall,
+                   bound="min")]
+    return rows, cases
+
+
+def _same_expression(e1, e2, seed: int) -> bool:
+    """Numeric identity check of two sympy expressions at seeded random positive values."""
+    rng = np.random.default_rng(seed)
+    syms = sorted(e1.free_symbols | e2.free_symbols, key=str)
+    for _ in range(5):
+        sub = {s: float(rng.uniform(0.1, 2.0)) for s in syms}
+        a, b = float(e1.subs(sub)), float(e2.subs(sub))
+        if abs(a - b) > 1e-10 * max(abs(a), abs(b), 1e-300):
+            return False
+    return True
+
+
+def _printed_n_energy_drift(params: Params) -> float:
+    """Relative energy drift of a free swing whose n' has the squared terms removed
+    (the print's N_i(j,j) = 0) - evidence for the N_i(j,j) erratum."""
+    from scipy.integrate import solve_ivp
+    from analytic.sphericle.derivation import kane_functions
+    from analytic.sphericle.rotations import quat_rate_world
+    f = kane_functions()
+    p = _ptuple(params)
+    fbar = params.input_matrix
+    rho = params.shell_radius
+
+    def rhs(t, s):
+        r = quat_to_mat(s[6:10])
+        r9 = r.ravel()
+        nu = s[10:14]
+        n1 = np.asarray(f["n1"](r9, nu, p), float).ravel()
+        # remove the squared terms: n1(nu) - sum_j n1(nu_j e_j)
+        for j in range(4):
+            e = np.zeros(4)
+            e[j] = nu[j]
+            n1 = n1 - np.asarray(f["n1"](r9, e, p), float).ravel()
+        mb = np.asarray(f["mbar"](r9, p), float)
+        nud = np.linalg.solve(mb, -n1 - np.asarray(f["n2"](r9, p), float).ravel())
+        w_s = np.array([nu[0], nu[1], 0.0])
+        out = np.empty(14)
+        out[0], out[1] = rho * nu[1], -rho * nu[0]
+        out[2:6] = quat_rate_world(s[2:6], w_s)
+        out[6:10] = quat_rate_world(s[6:10], w_s + nu[2] * r[:, 1] + nu[3] * r[:, 2])
+        out[10:14] = nud
+        return out
+
+    s0 = dyn.rest_state()
+    s0[6:10] = mat_to_quat(cart_rotation(*FREE_SWING_TILT))
+    sol = solve_ivp(rhs, (0, 3.0), s0, method="DOP853", rtol=1e-10, atol=1e-12, t_eval=np.linspace(0, 3, 61))
+    e = np.array([dyn.energy(s, params) for s in sol.y.T])
+    scale = params.cart_mass * params.gravity * params.pendulum_length * (1 - np.cos(0.3) * np.cos(0.2))
+    return float(np.abs(e - e[0]).max() / scale)
+
+
+# ----------------------------------------------------------------------------
+# Report
+# ----------------------------------------------------------------------------
+def report(out_dir: Path, model_path=None) -> ReportSection:
+    """Run everything, write figures into ``out_dir``, return the report section."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t_start = time.perf_counter()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path, model, params = _load(model_path)
+    store: dict = {}
+    cases = run(path, None, store)
+    rows, dcases = errata(params)
+    cases += dcases
+    figs = []
+
+    # floor trajectory
+    tu = store["turning"]
+    fig, ax = plt.subplots(figsize=(6, 5))
+    ax.plot(tu["a"].states[:, 0], tu["a"].states[:, 1], "k-", lw=2.5, label="analytic (dynamic)")
+    ax.plot(tu["m"].states[:, 0], tu["m"].states[:, 1], "r--", lw=1.2, label="MuJoCo")
+    ax.plot(tu["a_pn"].states[:, 0], tu["a_pn"].states[:, 1], ":", color="gray", lw=1.2,
+            label="analytic with the printed N (8 s)")
+    kk = store["kinematic"]
+    ax.plot(kk["k"]["xy"][:, 0], kk["k"]["xy"][:, 1], "b-", lw=2.5, alpha=0.5, label="kinematic model (slow run)")
+    ax.plot(kk["m"].states[:, 0], kk["m"].states[:, 1], "c--", lw=1.2, label="MuJoCo (slow run)")
+    ax.set_xlabel("x [m]"); ax.set_ylabel("y [m]"); ax.axis("equal"); ax.legend(fontsize=8)
+    ax.set_title("Contact point on the floor")
+    figs.append("sphericle_track.png"); fig.tight_layout(); fig.savefig(out_dir / figs[-1], dpi=110); plt.close(fig)
+
+    # quasi-velocities
+    fig, axs = plt.subplots(4, 1, figsize=(7, 8), sharex=True)
+    labels = ["w_sx", "w_sy", "w_uy", "w_uz"]
+    for i, ax in enumerate(axs):
+        ax.plot(tu["a"].time, tu["a"].states[:, 10 + i], "k-", lw=2.2, label="analytic")
+        ax.plot(tu["m"].time, tu["m"].states[:, 10 + i], "r--", lw=1.0, label="MuJoCo")
+        ax.set_ylabel(f"{labels[i]} [rad/s]")
+    axs[0].legend(fontsize=8); axs[-1].set_xlabel("t [s]")
+    axs[0].set_title("Turning scenario: quasi-velocities nu")
+    figs.append("sphericle_nu.png"); fig.tight_layout(); fig.savefig(out_dir / figs[-1], dpi=110); plt.close(fig)
+
+    # differences (log)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    a, m = tu["a"], tu["m"]
+    track = np.hypot(*(a.states[:, :2] - m.states[:, :2]).T)
+    es, eu = _orientation_errors(a.states, m.states)
+    ax.semilogy(a.time, track + 1e-16, label="track |dx| [m]")
+    ax.semilogy(a.time, np.abs(a.states[:, 10:12] - m.states[:, 10:12]).max(1) + 1e-16, label="|d w_s| [rad/s]")
+    ax.semilogy(a.time, np.abs(a.states[:, 12:14] - m.states[:, 12:14]).max(1) + 1e-16, label="|d (w_uy, w_uz)| [rad/s]")
+    ax.semilogy(a.time, es + 1e-16, label="shell orientation [rad]")
+    ax.axhline(1e-4, color="k", ls=":", lw=0.8)
+    ax.set_xlabel("t [s]"); ax.legend(fontsize=8); ax.set_title("Turning: analytic - MuJoCo")
+    figs.append("sphericle_diff.png"); fig.tight_layout(); fig.savefig(out_dir / figs[-1], dpi=110); plt.close(fig)
+
+    # convergence
+    fig, ax = plt.subplots(figsize=(5, 4))
+    dts, errs = np.array(tu["dts"]), np.array(tu["errs"])
+    o = np.argsort(dts)
+    ax.loglog(dts[o], errs[o], "o-", label=f"track error, 8 s (slope {tu['order']:.2f})")
+    ax.loglog(dts[o], errs[o][-1] * dts[o] / dts[o][-1], "k:", label="first order")
+    ax.axhline(1e-4, color="r", ls="--", lw=0.8, label="aim 1e-4 m")
+    ax.set_xlabel("MuJoCo timestep [s]"); ax.set_ylabel("max track difference [m]"); ax.legend(fontsize=8)
+    figs.append("sphericle_convergence.png"); fig.tight_layout(); fig.savefig(out_dir / figs[-1], dpi=110); plt.close(fig)
+
+    # straight + linear
+    st = store["straight"]
+    fig, axs = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    tt = st["ms"].time
+    axs[0].plot(tt, st["xi_mj"][:, 0] * params.shell_radius, "r-", label="MuJoCo (0.1 N pulse)")
+    axs[0].plot(tt, st["xi_lin"][:, 0] * params.shell_radius, "k--", label="linear longitudinal")
+    axs[0].set_ylabel("x [m]"); axs[0].legend(fontsize=8)
+    axs[1].plot(tt, st["xi_mj"][:, 0] - st["xi_mj"][:, 1], "r-")
+    axs[1].plot(tt, st["xi_lin"][:, 0] - st["xi_lin"][:, 1], "k--")
+    axs[1].set_ylabel("cart pitch beta [rad]"); axs[1].set_xlabel("t [s]")
+    figs.append("sphericle_longitudinal.png"); fig.tight_layout(); fig.savefig(out_dir / figs[-1], dpi=110); plt.close(fig)
+
+    md = _markdown(cases, rows, figs, params, path)
+    return ReportSection(NAME, "The Sphericle (Bicchi et al.)", md, figs, cases, rows,
+                         time.perf_counter() - t_start)
+
+
+def _markdown(cases, rows, figs, params, path) -> str:
+    lines = [f"Model: `{Path(path).name}` (our parameters: rho={params.shell_radius:g} m, "
+             f"M_s={params.shell_mass:g} kg, M_u={params.cart_mass:g} kg, h={params.com_offset:g} m, "
+             f"I_u={params.cart_inertia} kg m^2).", "",
+             "| scenario | reference | candidate | metric | value | tolerance | pass | note |",
+             "|---|---|---|---|---|---|---|---|"]
+    for c in cases:
+        tol = "-" if c.tolerance is None else (f"{'>=' if c.bound == 'min' else '<='} {c.tolerance:.3g}")
+        lines.append(f"| {c.scenario} | {c.reference} | {c.candidate} | {c.metric} | {c.value:.4g} | {tol} | "
+                     f"{'yes' if c.passed else '**NO**'} | {c.note} |")
+    lines += ["", "Errata (printed formula vs our derivation):", "",
+              "| source | item | printed | derived | verdict | evidence |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r.source} | {r.item} | {r.printed} | {r.derived} | {r.verdict} | {r.evidence} |")
+    lines += [""] + [f"![{f}]({f})" for f in figs]
+    return "\n".join(lines)
