@@ -11,6 +11,7 @@ from types import ModuleType
 
 SYSTEM_MODULES = {
     "shell_pendulum": "crossval.systems.shell_pendulum",
+    "sphericle": "crossval.systems.sphericle",
     "butterfly": "crossval.systems.butterfly",
 }
 

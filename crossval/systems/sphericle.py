@@ -34,13 +34,16 @@ from analytic.sphericle.derivation import PARAM_NAMES, kane_at, quadratic_coeffi
 from analytic.sphericle.params import Params
 from analytic.sphericle.rotations import (cart_chart, cart_rotation, quat_mul, quat_to_mat,
                                           rotation_angle, mat_to_quat)
-from crossval.errors import ModelError, SimulationError
+from crossval.errors import SimulationError
 from crossval.mjcf import check_data, load_model
 from crossval.records import CaseRecord, Erratum, ReportSection, judge
 
 NAME = "sphericle"
 DEFAULT_MODEL = Path(__file__).resolve().parents[2] / "models_xml" / "sphericle.xml"
 SCENARIOS = ("straight", "turning", "kinematic", "free_swing")
+
+#: names an MJCF must have to be recognised as a sphericle (registry interface)
+REQUIRED_NAMES = {"body": ("shell", "cart"), "actuator": ("drive_forward", "drive_turn", "no_side_slip")}
 
 PERIOD = 0.01          # s, control period (ZOH)
 SETTLE = 0.2           # s, MuJoCo settles its contact penetration before t = 0
@@ -193,6 +196,11 @@ def run_mujoco(model: mujoco.MjModel, path, params: Params, inputs: np.ndarray,
         raise SimulationError(path, f"control period {period} s is not a multiple of timestep {dt} s")
     data = mujoco.MjData(model)
     _, _, a_f, a_t = _ids(model)
+    for a, col in ((a_f, 0), (a_t, 1)):
+        lo, hi = model.actuator_ctrlrange[a]
+        if model.actuator_ctrllimited[a] and (inputs[:, col].min() < lo or inputs[:, col].max() > hi):
+            raise SimulationError(path, f"input {col} leaves the ctrlrange [{lo}, {hi}] of actuator {a}: "
+                                        "MuJoCo would clamp it and the two sides would see different inputs")
     for _ in range(int(round(SETTLE / dt))):
         mujoco.mj_step(model, data)
     check_data(model, data, path)
@@ -373,7 +381,7 @@ def simulate_longitudinal(params, u_f, mu_theta=0.0):
     return xi
 
 
-def _scenario_turning(path, model, params, store=None):
+def _scenario_turning(path, model, params, store=None, quick=False):
     out = []
     sig = SIGNALS["turning"]
     u = sig.held()
@@ -414,6 +422,11 @@ def _scenario_turning(path, model, params, store=None):
         judge(NAME, "turning", "timing", "analytic", "analytic_wall_s", t_an, None, t_an),
         judge(NAME, "turning", "timing", "mujoco", "mujoco_wall_s", t_mj, None, t_mj),
     ]
+    out += constraint_records("turning", m, params, wall)
+    if quick:
+        if store is not None:
+            store["turning"] = dict(m=m, a=a)
+        return out
     # the paper's printed N (no nu_j^2 terms): must be clearly detected by the comparison
     t1 = time.perf_counter()
     a_pn = dyn.simulate_zoh(params, m.states[0], u[:i8], PERIOD, printed_n=True)
@@ -423,12 +436,11 @@ def _scenario_turning(path, model, params, store=None):
                      time.perf_counter() - t1, bound="min",
                      note="deliberately wrong variant (N_i(j,j) = 0 as printed): its track difference must "
                           "exceed 100x the aim, i.e. the comparison detects the erratum"))
-    out += constraint_records("turning", m, params, wall)
     # convergence against the MuJoCo timestep (study: copies of the model with other dt)
     t0 = time.perf_counter()
     dts, errs = [m.timestep], [track[:i8 + 1].max()]
-    for dt in CONVERGENCE_STEPS:
-        mc = mujoco.MjModel.from_xml_path(str(path))
+    for dt in (d for d in CONVERGENCE_STEPS if abs(d - m.timestep) > 1e-12):
+        mc = load_model(path)
         mc.opt.timestep = dt
         r = run_mujoco(mc, path, params, u[:i8])
         dts.append(dt)
@@ -511,14 +523,26 @@ _RUNNERS = {"straight": _scenario_straight, "turning": _scenario_turning,
             "kinematic": _scenario_kinematic, "free_swing": _scenario_free_swing}
 
 
-def run(model_path=None, scenario=None, _store=None) -> list[CaseRecord]:
-    """Run one scenario (or all) on the given MJCF; return judged records."""
+def validate_model(model, label) -> None:
+    """Raise ModelError (or OutsideAnalyticModel) if ``model`` cannot be cross-validated."""
+    Params.from_model(model, label)
+
+
+def run(model_path=None, scenario=None, quick: bool = False, _store=None) -> list[CaseRecord]:
+    """Run one scenario (or all) on the given MJCF; return judged records.
+
+    ``quick`` skips the turning scenario's timestep-convergence study and its
+    printed-N variant (used by sweeps over many MJCF variants).
+    """
     if scenario is not None and scenario not in SCENARIOS:
         raise ValueError(f"unknown sphericle scenario {scenario!r}; choose from {SCENARIOS}")
     path, model, params = _load(model_path)
     out = []
     for sc in (SCENARIOS if scenario is None else (scenario,)):
-        out += _RUNNERS[sc](path, model, params, _store)
+        if sc == "turning":
+            out += _scenario_turning(path, model, params, _store, quick=quick)
+        else:
+            out += _RUNNERS[sc](path, model, params, _store)
     return out
 
 
@@ -753,7 +777,7 @@ def report(out_dir: Path, model_path=None) -> ReportSection:
     out_dir.mkdir(parents=True, exist_ok=True)
     path, model, params = _load(model_path)
     store: dict = {}
-    cases = run(path, None, store)
+    cases = run(path, None, _store=store)
     rows, dcases = errata(params)
     cases += dcases
     figs = []
@@ -823,19 +847,40 @@ def report(out_dir: Path, model_path=None) -> ReportSection:
                          time.perf_counter() - t_start)
 
 
+def _cell(text: str) -> str:
+    """Escape a string for a markdown table cell."""
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
 def _markdown(cases, rows, figs, params, path) -> str:
+    by = {(c.scenario, c.reference, c.candidate, c.metric): c for c in cases}
+    track = by.get(("turning", "analytic:dynamic", "mujoco", "track_8s_max_abs_m"))
+    order = by.get(("turning", "analytic:dynamic", "mujoco(dt sweep)", "convergence_order"))
     lines = [f"Model: `{Path(path).name}` (our parameters: rho={params.shell_radius:g} m, "
              f"M_s={params.shell_mass:g} kg, M_u={params.cart_mass:g} kg, h={params.com_offset:g} m, "
              f"I_u={params.cart_inertia} kg m^2).", "",
+             "Analytic side: our own derivation (two symbolic routes, Kane in rotation-matrix form and "
+             "Lagrange in the paper's coordinates with S^T projection, agreeing to round-off), with the "
+             "COM offset h and a full diagonal cart inertia; orientations integrated as quaternions, so "
+             "the (u, v, psi) chart singularity is no obstacle. MuJoCo side: frictional condim-4 contact "
+             "with noslip for rolling without slip or spin; the cart on a ball joint at the shell centre, "
+             f"its no-side-slip constraint a per-axis damper (kv = {params.side_slip_damping:g} N m s/rad) "
+             "on the ball joint's x axis under implicitfast. Inputs: zero-order hold, 0.01 s periods.", ""]
+    if track is not None and order is not None:
+        lines += [f"Turning scenario: the floor tracks agree to {track.value:.2g} m over 8 s "
+                  f"({'meets' if track.passed else 'MISSES'} the 1e-4 m aim); the difference is first order "
+                  f"in the MuJoCo timestep (slope {order.value:.2f}), i.e. integrator error, not modelling.", ""]
+    lines += [
              "| scenario | reference | candidate | metric | value | tolerance | pass | note |",
              "|---|---|---|---|---|---|---|---|"]
     for c in cases:
         tol = "-" if c.tolerance is None else (f"{'>=' if c.bound == 'min' else '<='} {c.tolerance:.3g}")
         lines.append(f"| {c.scenario} | {c.reference} | {c.candidate} | {c.metric} | {c.value:.4g} | {tol} | "
-                     f"{'yes' if c.passed else '**NO**'} | {c.note} |")
+                     f"{'yes' if c.passed else '**NO**'} | {_cell(c.note)} |")
     lines += ["", "Errata (printed formula vs our derivation):", "",
               "| source | item | printed | derived | verdict | evidence |", "|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r.source} | {r.item} | {r.printed} | {r.derived} | {r.verdict} | {r.evidence} |")
+        lines.append(f"| {r.source} | {_cell(r.item)} | {_cell(r.printed)} | {_cell(r.derived)} | {r.verdict} | "
+                     f"{_cell(r.evidence)} |")
     lines += [""] + [f"![{f}]({f})" for f in figs]
     return "\n".join(lines)

@@ -1,0 +1,373 @@
+"""Tests of the Sphericle: derivation, kinematics, linear models, MuJoCo agreement,
+errata, and loud failures on bad MJCF. Total run time ~40 s on 2 cores."""
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np
+import pytest
+
+from analytic.sphericle import derivation as D
+from analytic.sphericle import dynamics as dyn
+from analytic.sphericle import kinematics as K
+from analytic.sphericle import linear as L
+from analytic.sphericle import paper
+from analytic.sphericle.params import Params
+from analytic.sphericle.rotations import (cart_chart, cart_rotation, mat_to_quat, quat_to_mat, rot_x,
+                                          rotation_angle, shell_chart, shell_rotation)
+from crossval.errors import ModelError, OutsideAnalyticModel
+from crossval.systems import sphericle as S
+
+XML = S.DEFAULT_MODEL.read_text()
+
+
+@pytest.fixture(scope="module")
+def params() -> Params:
+    return Params.from_path(S.DEFAULT_MODEL)
+
+
+def ptuple(p: Params):
+    v = p.symbol_values()
+    return tuple(v[k] for k in D.PARAM_NAMES)
+
+
+# ------------------------------------------------------------------ params ----
+def test_params_read_from_mjcf(params):
+    assert params.shell_radius == pytest.approx(0.15)
+    assert params.shell_inertia == pytest.approx(2 / 3 * params.shell_mass * params.shell_radius ** 2)
+    assert params.com_offset == pytest.approx(0.05)
+    assert params.cart_inertia == pytest.approx((0.003, 0.0049, 0.0067))
+    # forward force enters as -rho on nu3 (forward = +x_cart), turning torque as 1 on nu4
+    assert np.allclose(params.input_matrix, [[0, 0], [0, 0], [-0.15, 0], [0, 1]])
+    assert params.side_slip_damping == pytest.approx(1e6)
+
+
+def _write(tmp_path, text, name="bad.xml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+BAD = [
+    ("missing shell", ('<body name="shell"', '<body name="ball"'), ModelError, "body 'shell'"),
+    ("missing cart", ('<body name="cart"', '<body name="trolley"'), ModelError, "body 'cart'"),
+    ("missing drive_forward", ('name="drive_forward"', 'name="fwd"'), ModelError, "drive_forward"),
+    ("missing drive_turn", ('name="drive_turn"', 'name="turn"'), ModelError, "drive_turn"),
+    ("missing no_side_slip", ('name="no_side_slip"', 'name="lat"'), ModelError, "no_side_slip"),
+    ("COM above centre", ('<inertial pos="0 0 -0.10"', '<inertial pos="0 0 0.10"'), ModelError, "rho - h"),
+    ("COM outside shell", ('<inertial pos="0 0 -0.10"', '<inertial pos="0 0 -0.20"'), ModelError, "offset h"),
+    ("anisotropic shell", ('diaginertia="0.015 0.015 0.015"', 'diaginertia="0.015 0.016 0.015"'),
+     OutsideAnalyticModel, "isotropic"),
+    ("ctrl-dependent damper", ('gainprm="0"\n             biastype="affine"', 'gainprm="1e6"\n             biastype="affine"'),
+     ModelError, "pure damper"),
+    ("drive on constrained axis", ('gear="0 0 1 0 0 0"', 'gear="0.1 0 1 0 0 0"'), OutsideAnalyticModel, "axis x"),
+    ("joint damping", ('<joint name="cart_ball" type="ball" pos="0 0 0"/>',
+                       '<joint name="cart_ball" type="ball" pos="0 0 0" damping="0.1"/>'),
+     OutsideAnalyticModel, "damping"),
+    ("zero radius", ('type="sphere" size="0.15"', 'type="sphere" size="0"'), ModelError, ""),
+    ("negative cart mass", ('mass="2.0"', 'mass="-2.0"'), ModelError, ""),
+]
+
+
+@pytest.mark.parametrize("label,edit,exc,words", BAD, ids=[b[0] for b in BAD])
+def test_bad_mjcf_fails_loudly(tmp_path, label, edit, exc, words):
+    assert edit[0] in XML, f"test edit for {label} does not match the model text"
+    path = _write(tmp_path, XML.replace(edit[0], edit[1], 1))
+    with pytest.raises(exc) as info:
+        Params.from_path(path)
+    msg = str(info.value)
+    assert str(path) in msg and words in msg
+    with pytest.raises(ModelError):            # the plugin refuses too
+        S.run(path, "straight")
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ModelError, match="file not found"):
+        S.run(tmp_path / "nope.xml", "turning")
+
+
+# -------------------------------------------------------------- derivation ----
+def test_two_routes_agree(params):
+    """Route A (Kane, rotation matrix) vs route B (Lagrange, Euler angles, S^T projection)."""
+    rng = np.random.default_rng(7)
+    p = ptuple(params)
+    for _ in range(12):
+        q = rng.uniform(-1.3, 1.3, 8)
+        nu = rng.normal(size=4) * 2.0
+        mb, n1b, n2b = D.lagrange_projected(q, nu, p)
+        ma, n1a, n2a = D.kane_at(cart_rotation(*q[5:]), nu, p)
+        assert np.abs(ma - mb).max() <= 1e-12 * np.abs(ma).max()
+        assert np.abs(n1a - n1b).max() <= 1e-12 * max(np.abs(n1a).max(), 1.0)
+        assert np.abs(n2a - n2b).max() <= 1e-12 * np.abs(n2a).max() + 1e-15
+        assert np.allclose(ma, ma.T, atol=1e-15) and np.linalg.eigvalsh(ma).min() > 0
+
+
+def test_jacobians_consistent_with_rotations():
+    """J_s printed (eq. 2) and J_u printed equal (dR/dt) R^T of eq. 1 / Fig. 3 (central differences)."""
+    rng = np.random.default_rng(3)
+    f = D.lagrange_functions()
+    for _ in range(5):
+        q = rng.uniform(-1.2, 1.2, 8)
+        u, v, psi = q[2:5]
+        r = shell_rotation(u, v, psi)
+        eps = 1e-6
+        cols = []
+        for k in range(3):
+            dq = np.zeros(3)
+            dq[k] = eps
+            w = (shell_rotation(*(q[2:5] + dq)) - shell_rotation(*(q[2:5] - dq))) / (2 * eps) @ r.T
+            cols.append([w[2, 1], w[0, 2], w[1, 0]])
+        assert np.abs(np.array(cols).T - K.shell_jacobian(u, v, psi)).max() < 1e-9
+        al, be, ga = q[5:]
+        ju_printed = np.array([[1, 0, np.sin(be)], [0, np.cos(al), -np.sin(al) * np.cos(be)],
+                               [0, np.sin(al), np.cos(al) * np.cos(be)]])
+        assert np.abs(np.asarray(f["J_u"](q), float) - ju_printed).max() < 1e-14
+        assert np.abs(np.asarray(f["J_s"](q), float) - K.shell_jacobian(u, v, psi)).max() < 1e-14
+
+
+def test_charts_roundtrip():
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        uvp = rng.uniform([-3, -1.5, -3], [3, 1.5, 3])
+        assert np.allclose(shell_chart(shell_rotation(*uvp)), uvp, atol=1e-12)
+        abg = rng.uniform([-3, -1.5, -3], [3, 1.5, 3])
+        assert np.allclose(cart_chart(cart_rotation(*abg)), abg, atol=1e-12)
+        r = cart_rotation(*abg)
+        assert np.abs(quat_to_mat(mat_to_quat(r)) - r).max() < 1e-14
+
+
+# -------------------------------------------------------------- kinematics ----
+def test_kinematic_fields_satisfy_constraints():
+    rng = np.random.default_rng(11)
+    rho = 0.15
+    worst_printed = 0.0
+    for _ in range(50):
+        q = rng.uniform(-1.4, 1.4, 6)
+        a = K.constraint_matrix(q, rho)
+        g1, g2 = K.input_fields(q, rho)
+        assert np.abs(a @ g1).max() < 1e-13 and np.abs(a @ g2).max() == 0.0
+        worst_printed = max(worst_printed, np.abs(a @ paper.g1_printed(q, rho)).max())
+    assert worst_printed > 0.1       # the printed 4th entry (extra 1/cos v) violates them
+
+
+def test_global_integration_through_singularity():
+    """Straight roll along +y: R_s(t) = R_x(-u1 t / rho) R_s(0) exactly; passes v = -pi/2."""
+    rho, u1, n, period = 0.15, 0.1, 400, 0.01
+    q0 = np.array([0, 0, 0.0, 0.0, 0.0, np.pi / 2])
+    res = K.integrate_global(q0, np.full(n, u1), np.zeros(n), period, rho)
+    t = res["time"]
+    err = max(rotation_angle(rot_x(-u1 * tk / rho) @ shell_rotation(0, 0, 0), r) for tk, r in zip(t, res["R_s"]))
+    assert err < 1e-9
+    assert np.abs(res["xy"][-1] - [0.0, u1 * n * period]).max() < 1e-12
+    v = res["chart"][:, 1]
+    assert v.min() < -1.5           # went through the chart singularity v = -pi/2
+    # the chart form agrees away from the singularity
+    qc = K.integrate_chart(q0, u1, 0.0, 1.0, rho)
+    assert np.allclose(qc[2:5], res["chart"][100], atol=1e-8)
+
+
+# ------------------------------------------------------------------ energy ----
+def test_energy_conserved_analytic(params):
+    s0 = dyn.rest_state()
+    s0[6:10] = mat_to_quat(cart_rotation(0.4, -0.3, 0.5))
+    s0[10:14] = [0.6, -0.4, 1.5, 2.0]
+    tr = dyn.simulate_zoh(params, s0, np.zeros((200, 2)), 0.01)
+    e = np.array([dyn.energy(s, params) for s in tr.states])
+    assert np.ptp(e) < 1e-10 * abs(e).max()
+
+
+def test_printed_n_breaks_energy(params):
+    """Evidence behind the N_i(j,j) erratum: the model without squared terms is not conservative."""
+    assert S._printed_n_energy_drift(params) > 1e-3
+
+
+# ------------------------------------------------------------------ linear ----
+def test_linearization_matches_print_and_rank(params):
+    pp = S._paper_assumption(params)
+    a0, b0 = L.full_linearization(pp)
+    ap, bp = paper.linear_printed(params.shell_mass, params.shell_inertia, params.cart_mass,
+                                  params.shell_radius, params.cart_inertia[2], params.gravity)
+    assert np.abs(a0 - ap).max() < 1e-12 and np.abs(b0 - bp).max() < 1e-14
+    assert L.controllability_rank(params) == 6
+    assert L.controllability_rank(pp) == 6
+    # numeric linearization of the route-A rhs agrees with the symbolic one (nu rows)
+    a, b = L.full_linearization(params)
+    p = ptuple(params)
+    eps = 1e-6
+    for k in (5, 6, 7):     # alpha, beta, gamma
+        ang = np.zeros(3)
+        ang[k - 5] = eps
+        def nudot(angles):
+            m, n1, n2 = D.kane_at(cart_rotation(*angles), np.zeros(4), p)
+            return np.linalg.solve(m, -n2)
+        col = (nudot(ang) - nudot(-ang)) / (2 * eps)
+        assert np.abs(col - a[8:, k]).max() < 1e-6 * max(1.0, np.abs(a[8:, k]).max())
+
+
+def test_longitudinal_model(params):
+    a_f, b_f = L.longitudinal_numeric(params, 0.0, "force")
+    a12, b12 = L.full_linearization(params)
+    p, q = L.longitudinal_projection()
+    assert np.abs(p @ a12 @ q - a_f).max() < 1e-12
+    assert np.abs(p @ b12[:, :1] - b_f).max() < 1e-12
+    # eq. 18 (acceleration input) follows from the force model by eliminating u_f
+    mu = 0.3
+    a_f, b_f = L.longitudinal_numeric(params, mu, "force")
+    a_a, b_a = L.longitudinal_numeric(params, mu, "acc")
+    k = b_f[2, 0] / b_f[3, 0]
+    assert np.allclose(a_a[2], a_f[2] - k * a_f[3], rtol=1e-12, atol=1e-12)
+    assert b_a[2, 0] == pytest.approx(k, rel=1e-12)
+    # and differs from the print in B3 and the friction sign
+    a_p, b_p = paper.longitudinal_printed(params.shell_mass, params.shell_inertia, params.cart_mass,
+                                          params.shell_radius, params.com_offset, params.cart_inertia[1],
+                                          params.gravity, mu)
+    assert np.allclose(a_a[2, :2], a_p[2, :2], rtol=1e-12)
+    assert a_a[2, 2] == pytest.approx(-a_p[2, 2], rel=1e-12)
+    assert abs(b_a[2, 0] - b_p[2, 0]) > 0.1
+    assert L.longitudinal_ranks_exact(params, 0.0, "acc") == (4, 4)
+    assert L.longitudinal_ranks_exact(params, mu, "force") == (4, 4)
+    assert S._same_expression(L.longitudinal_ctrb_det(), L.longitudinal_ctrb_det_closed_form(), 1)
+
+
+# -------------------------------------------------------------- signals -------
+def test_zoh_samples_midpoints():
+    sig = S.Signal(S.Pulse(2.0, 0.0, 1.0), S.Step(0.5, 0.5), 1.0)
+    u = sig.held(0.25)
+    tm = np.array([0.125, 0.375, 0.625, 0.875])
+    assert np.allclose(u[:, 0], 2.0 * np.sin(np.pi * tm) ** 2)
+    assert np.allclose(u[:, 1], [0, 0, 0.5, 0.5])
+
+
+# ------------------------------------------------- MuJoCo agreement + report ---
+@pytest.fixture(scope="module")
+def report_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("sphericle_report")
+
+
+@pytest.fixture(scope="module")
+def section(report_dir):
+    return S.report(report_dir)
+
+
+def test_report_all_cases_pass(section):
+    failed = [(c.scenario, c.metric, c.value, c.tolerance) for c in section.cases if not c.passed]
+    assert not failed
+    judged = [c for c in section.cases if c.tolerance is not None]
+    assert len(judged) >= 15
+    for c in section.cases:
+        assert c.system == "sphericle" and np.isfinite(c.value)
+        assert c.metric.endswith(("_m", "_rad", "_rad_s", "_kg_m2", "_s", "_analytic", "_mujoco", "order",
+                                  "12state", "longitudinal"))
+
+
+def _case(section, scenario, metric, candidate="mujoco"):
+    hits = [c for c in section.cases if c.scenario == scenario and c.metric == metric and c.candidate == candidate
+            and c.reference != "analytic:dynamic(printed N)"]
+    assert len(hits) == 1, (scenario, metric, candidate, hits)
+    return hits[0]
+
+
+AGREEMENT = [
+    ("turning", "track_8s_max_abs_m", 1e-4),
+    ("turning", "shell_angvel_max_abs_rad_s", 8.5e-4),
+    ("turning", "cart_orientation_max_rad", 8.5e-4),
+    ("straight", "shell_x_max_abs_m", 1.5e-5),
+    ("straight", "cart_pitch_max_abs_rad", 2.3e-5),
+    ("free_swing", "energy_rel_drift_mujoco", 9.8e-4),
+]
+
+
+@pytest.mark.parametrize("scenario,metric,tol", AGREEMENT)
+def test_agreement_thresholds(section, scenario, metric, tol):
+    c = _case(section, scenario, metric)
+    assert c.tolerance == pytest.approx(tol) and c.value <= tol
+
+
+def test_convergence_first_order(section):
+    c = _case(section, "turning", "convergence_order", "mujoco(dt sweep)")
+    assert 0.9 <= c.value <= 1.2
+    errs = sorted((float(x.candidate.split("=")[1].rstrip(")")), x.value) for x in section.cases
+                  if x.metric == "track_8s_max_abs_m" and x.candidate.startswith("mujoco(dt="))
+    assert len(errs) == 4 and errs[0][1] < errs[-1][1] / 5
+
+
+def test_printed_n_variant_detected(section):
+    c = _case(section, "turning", "track_8s_max_abs_m", "mujoco")
+    bad = [x for x in section.cases if x.reference == "analytic:dynamic(printed N)"]
+    assert len(bad) == 1 and bad[0].bound == "min" and bad[0].passed
+    assert bad[0].value > 1000 * c.value
+
+
+def test_constraint_violations_small(section):
+    assert _case(section, "turning", "side_slip_rate_max_rad_s").value < 1e-6
+    assert _case(section, "turning", "spin_rate_max_rad_s").value < 1e-7
+    assert _case(section, "turning", "contact_slip_speed_max_m_s").value < 1e-6
+    assert _case(section, "turning", "penetration_max_m").value < 2e-6
+
+
+def test_kinematic_and_large_rotation(section):
+    assert _case(section, "kinematic", "track_max_abs_m").passed
+    assert _case(section, "turning", "shell_rotation_total_rad", "analytic:dynamic").value > 2 * np.pi
+    assert _case(section, "turning", "chart_v_max_abs_rad", "analytic:dynamic").value > 1.5
+
+
+def test_errata_verdicts(section):
+    by_item = {r.item: r.verdict for r in section.errata}
+    for k in ("M-bar M11", "M-bar M33", "gravity n''", "N N1(1,3)", "N N2(1,3)", "linearized A (12x12)",
+              "linearized B", "rank [B AB ... A^11 B]", "eq. 18 controllable / observable"):
+        assert by_item[k] == "agrees", k
+    for k in ("M-bar: cart inertia", "N_i(j,j) (squared terms)", "eq. 3 g1, 4th entry (v')",
+              "F-bar sign of u_f", "xi_4 of eq. 18", "eq. 18 A33 (friction)", "eq. 18 B3"):
+        assert by_item[k] == "erratum", k
+    assert all(r.verdict in ("agrees", "ocr-noise", "erratum") for r in section.errata)
+
+
+def test_figures_written(section, report_dir):
+    assert len(section.figures) == 5
+    for f in section.figures:
+        assert f in section.markdown
+        assert (report_dir / f).stat().st_size > 10_000
+    assert section.wall_s < 30.0
+
+
+def test_parameters_come_from_the_mjcf(tmp_path, params):
+    """A variant MJCF (heavier cart, other COM offset and inertia) is followed by the
+    analytic side; the default parameters would not match it."""
+    text = (XML.replace('<inertial pos="0 0 -0.10" mass="2.0" diaginertia="0.0030 0.0049 0.0067"/>',
+                        '<inertial pos="0 0 -0.12" mass="3.0" diaginertia="0.0040 0.0060 0.0050"/>')
+            .replace('mass="1.0" diaginertia="0.015 0.015 0.015"', 'mass="1.5" diaginertia="0.0225 0.0225 0.0225"'))
+    assert text != XML
+    path = _write(tmp_path, text, "variant.xml")
+    model = S.load_model(path)
+    pv = Params.from_model(model, path)
+    assert pv.cart_mass == 3.0 and pv.com_offset == pytest.approx(0.03) and pv.shell_mass == 1.5
+    u = S.SIGNALS["turning"].held()[:300]
+    m = S.run_mujoco(model, path, pv, u)
+    good = dyn.simulate_zoh(pv, m.states[0], u, S.PERIOD)
+    wrong = dyn.simulate_zoh(params, m.states[0], u, S.PERIOD)
+    err_good = np.hypot(*(good.states[:, :2] - m.states[:, :2]).T).max()
+    err_wrong = np.hypot(*(wrong.states[:, :2] - m.states[:, :2]).T).max()
+    # 3 s of the turning input: first-order error c dt with c <~ 1 m/s -> 1e-4 m
+    assert err_good < 1e-4
+    assert err_wrong > 100 * err_good
+
+
+def test_registry_interface(tmp_path):
+    assert S.REQUIRED_NAMES["body"] == ("shell", "cart")
+    S.validate_model(S.load_model(S.DEFAULT_MODEL), "default")
+    bad = _write(tmp_path, XML.replace('name="drive_turn"', 'name="turn"'))
+    with pytest.raises(ModelError, match="drive_turn"):
+        S.validate_model(S.load_model(bad), bad)
+    recs = S.run(None, "turning", quick=True)
+    assert not any("dt" in r.candidate or "printed N" in r.reference for r in recs)
+    assert all(r.passed for r in recs)
+    with pytest.raises(ValueError, match="unknown sphericle scenario"):
+        S.run(None, "backflip")
+
+
+def test_input_outside_ctrlrange_refused(params):
+    path, model, p = S._load(None)
+    with pytest.raises(S.SimulationError, match="ctrlrange"):
+        S.run_mujoco(model, path, p, np.array([[10.0, 0.0]]))
