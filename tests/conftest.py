@@ -43,10 +43,29 @@ def pytest_addoption(parser):
 
 
 def pytest_generate_tests(metafunc):
+    """One ``(variant_file, scenario)`` case per file and scenario of the file's system.
+
+    A file no system recognises gets one case with scenario None, which fails
+    in the test with the recognition error (a bad file is never silently dropped).
+    """
     if "variant_file" in metafunc.fixturenames:
+        from crossval.errors import CrossvalError
+        from crossval.systems import get_system, recognise
         folders = [MODELS / "variants"] + [Path(d) for d in metafunc.config.getoption("variants")]
+        for d in folders[1:]:
+            if not d.is_dir():
+                raise pytest.UsageError(f"--variants {d}: not a folder")
         files = sorted({p.resolve() for d in folders for p in Path(d).glob("*.xml")})
-        metafunc.parametrize("variant_file", files, ids=[p.stem for p in files])
+        cases, ids = [], []
+        for f in files:
+            try:
+                scenarios = get_system(recognise(f)).SCENARIOS
+            except CrossvalError:
+                scenarios = (None,)
+            for sc in scenarios:
+                cases.append((f, sc))
+                ids.append(f"{f.stem}-{sc}")
+        metafunc.parametrize("variant_file,scenario", cases, ids=ids)
 
 
 # Hypothesis: a small example count in the default run, more under a profile:

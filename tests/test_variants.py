@@ -13,12 +13,8 @@ from crossval.errors import OutsideAnalyticModel
 from crossval.systems import get_system, recognise, run_quick
 
 
-@pytest.mark.parametrize("scenario_index", [0, 1])
-def test_variant_cross_validates(variant_file, scenario_index):
-    system = get_system(recognise(variant_file))
-    if scenario_index >= len(system.SCENARIOS):
-        pytest.skip(f"{system.NAME} has only {len(system.SCENARIOS)} scenario(s)")
-    scenario = system.SCENARIOS[scenario_index]
+def test_variant_cross_validates(variant_file, scenario):
+    system = get_system(recognise(variant_file))      # raises for an unrecognised file
     try:
         records = run_quick(system, variant_file, scenario)
     except OutsideAnalyticModel as exc:
