@@ -31,6 +31,8 @@ class CaseRecord:
     #: ``"max"`` (value <= tolerance passes) or ``"min"`` (value >= tolerance passes).
     bound: str = "max"
     note: str = ""
+    #: the MJCF file a case comes from when it is not the system's bundled model (variants)
+    model: str = ""
 
     def to_json(self) -> dict:
         d = asdict(self)

@@ -7,6 +7,7 @@ represent is listed as outside the analytic model, with the reason.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from .errors import OutsideAnalyticModel
@@ -44,7 +45,7 @@ def report_variants(out_dir: Path, folder: Path = VARIANTS, jobs: int = 1, progr
              "closed-loop [m] | cases passed | verdict |", "|---|---|---|---|---|---|---|"]
     cases = []
     for f, (system, records, outside) in zip(files, results):
-        cases += [r for r in records]
+        cases += [replace(r, model=f"variants/{f.name}") for r in records]
         what = _first_comment_line(f)
         if outside:
             lines.append(f"| {f.stem} | {system} | {what} | - | - | - | outside the analytic model: "
