@@ -15,11 +15,12 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # crossval exits 1 when some case fails its tolerance: the report is still written and
-# lists the failures, so make goes on; any other error (bad model, crash) stops make.
+# lists the failures, so make goes on; any other status (2 bad model, 3 outside the
+# analytic model, 4 internal error) stops make.
 report: $(STAMP)
 	@$(VENV)/bin/crossval report --out $(OUT); status=$$?; \
 	if [ $$status -eq 1 ]; then echo "make report: some cases fail their tolerance; see $(OUT)/report.md"; fi; \
-	test $$status -le 1
+	test $$status -eq 0 -o $$status -eq 1
 
 test: $(STAMP)
 	$(PY) -m pytest

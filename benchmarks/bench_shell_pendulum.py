@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from analytic.shell_pendulum.formulations import FORMULATIONS
-from analytic.shell_pendulum.numeric import numeric_model
+from analytic.shell_pendulum.numeric import numeric_model, state_derivative_function
 from analytic.shell_pendulum.simulate import TIGHT, simulate
 from crossval.signals import OpenLoop, RaisedCosinePulse
 from crossval.systems import shell_pendulum
@@ -41,13 +41,15 @@ def main() -> dict:
     sim = ShellPendulumSim(mujoco.MjModel.from_xml_path(str(path)), path)
     out: dict = {"rhs_evals_per_s": {}, "mujoco_steps_per_s": {}}
     x = np.array([0.1, 0.2, 0.3, 0.4])
+    P = sim.params.as_tuple()
     for name in FORMULATIONS:
-        f = numeric_model(name, sim.params).rhs_factory()
-        f(0.0, x, 0.5)
+        # the generated function scipy calls during integration, with the same arguments
+        f = state_derivative_function(name)
+        k1, k2 = numeric_model(name, sim.params).torque_map()
 
-        def loop(n, f=f):
+        def loop(n, f=f, k1=k1, k2=k2):
             for _ in range(n):
-                f(0.0, x, 0.5)
+                f(0.0, x, 0.5, k1, k2, *P)
         out["rhs_evals_per_s"][name] = rate(loop, 50_000)
     law = OpenLoop(RaisedCosinePulse(), 1e-3)
     t0 = time.perf_counter()

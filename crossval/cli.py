@@ -2,7 +2,8 @@
 
 Exit status: 0 all judged cases pass, 1 some case fails its tolerance,
 2 bad input (unknown system or scenario, unusable MJCF, simulation error),
-3 the MJCF is valid but outside what the analytic model represents.
+3 the MJCF is valid but outside what the analytic model represents,
+4 an unexpected internal error (a bug: please report it with the traceback).
 """
 from __future__ import annotations
 
@@ -130,6 +131,12 @@ def main(argv: list[str] | None = None) -> int:
         progress.close()
         print(f"crossval: error: {exc}", file=sys.stderr)
         return 2
+    except Exception:
+        progress.close()
+        import traceback
+        traceback.print_exc()
+        print("crossval: internal error (exit 4): the traceback above is a bug", file=sys.stderr)
+        return 4
     finally:
         progress.close()
 

@@ -21,6 +21,9 @@ class ModelError(CrossvalError):
         where = f"{self.path}: " if self.path is not None else ""
         super().__init__(f"{where}{message}")
 
+    def __reduce__(self):   # picklable, so that errors cross process boundaries intact
+        return (type(self), (self.path, self.message))
+
 
 class OutsideAnalyticModel(ModelError):
     """The MJCF is valid but describes a mechanism the analytic model cannot represent."""
@@ -31,5 +34,9 @@ class SimulationError(CrossvalError):
 
     def __init__(self, path: str | Path | None, message: str):
         self.path = None if path is None else Path(path)
+        self.message = message
         where = f"{self.path}: " if self.path is not None else ""
         super().__init__(f"{where}{message}")
+
+    def __reduce__(self):
+        return (type(self), (self.path, self.message))

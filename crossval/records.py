@@ -8,8 +8,9 @@ The JSON layout of a record is a stable interface (other tools read
      "passed": bool, "wall_s": float}
 
 ``tolerance`` is ``None`` for figures that are reported but not judged (for
-example the difference of the deliberately wrong *excess* variant, which is
-judged by a lower bound and says so in ``note``).
+example an observed convergence order).  ``bound = "min"`` turns the
+tolerance into a lower bound: the deliberately wrong *excess* variant must
+differ from the correct model by at least that much.
 """
 from __future__ import annotations
 

@@ -99,10 +99,11 @@ class DiscretePI:
         return self.sign * (self.kp * err + self.ki * self._integral)
 
 
-def steps_per_period(period: float, timestep: float, where: str = "") -> int:
-    """Integer number of simulator steps in a hold period; raise if it does not divide."""
+def steps_per_period(period: float, timestep: float, path=None) -> int:
+    """Integer number of simulator steps in a hold period; ModelError naming ``path`` if not."""
     n = round(period / timestep)
     if n < 1 or abs(n * timestep - period) > 1e-9 * period:
-        raise ValueError(f"{where}hold period {period} s is not a multiple of the MuJoCo "
-                         f"timestep {timestep} s")
+        from .errors import ModelError
+        raise ModelError(path, f"the scenario's hold period {period} s is not a multiple of the "
+                         f"MuJoCo timestep {timestep} s: choose a timestep that divides it")
     return int(n)

@@ -43,6 +43,9 @@ _SET = re.compile(r"^(?P<el>[A-Za-z_][\w\-]*)\.(?P<field>[A-Za-z_]\w*)(\[(?P<idx
 class SweepError(CrossvalError):
     """A sweep request that cannot be carried out (bad --set, empty range, unreachable scheduler)."""
 
+    def __reduce__(self):
+        return (type(self), self.args)
+
 
 @dataclass(frozen=True)
 class Axis:

@@ -18,7 +18,8 @@
   impedance MuJoCo allows) and solref "-4e6 -4000", a direct stiffness k and
   damping b per unit effective mass (critically damped, b = 2 sqrt(k)).  Its
   violation is about (1 - d) a0 / (d k), a0 the unconstrained acceleration of
-  x + R theta: below 1e-9 m here; the report measures it.  The constraint's
+  x + R theta: about 1e-9 m here (measured 7.9e-10 m open loop, 1.4e-9 m in
+  the 30-s closed loop); the report measures it.  The constraint's
   own dynamics has eigenvalue -sqrt(k) = -2000 1/s, so sqrt(k) dt = 1 at the
   0.5 ms step, well inside RK4's stability region.
 -->

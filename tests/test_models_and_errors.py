@@ -78,6 +78,61 @@ def test_mechanisms_outside_the_analytic_model_are_named(variant, old, new, reas
         read_params(load_model(bad), bad)
 
 
+@pytest.mark.parametrize("old,new,reason", [
+    ('<option timestep="0.0005" integrator="RK4" gravity="0 0 -9.81">',
+     '<option timestep="0.0005" integrator="RK4" gravity="0 0 -9.81" density="1.2">', "fluid forces"),
+    ('<motor name="pendulum_motor" joint="pendulum_hinge" gear="1"/>',
+     '<motor name="pendulum_motor" joint="pendulum_hinge" gear="1" ctrlrange="-0.1 0.1"/>', "saturation"),
+    ('<joint name="shell_x" type="slide" axis="1 0 0"/>\n      <!-- damping = c1: viscous torque on the shell\'s absolute rotation (ground reference). -->\n      <joint name="shell_roll" class="rolling_axis" type="hinge" damping="0.02"/>',
+     '<joint name="shell_roll" class="rolling_axis" type="hinge" damping="0.02"/>\n      <joint name="shell_x" type="slide" axis="1 0 0"/>', "slide joint must come before"),
+    ('type="hinge" damping="0.02"/>', 'type="hinge" damping="0.02" pos="0 0 0.05"/>', "hinge must sit at the shell centre"),
+    ('solimp="0.9999 0.9999 0.001 0.5 2"/>', 'solimp="0.9999 0.9999 0.001 0.5 2" active="false"/>', "one active equality"),
+    ('<body name="pendulum">', '<body name="pendulum" gravcomp="1">', "gravity compensation"),
+])
+def test_more_mechanisms_outside_the_analytic_model(variant, old, new, reason):
+    bad = variant(DEFAULT_MODEL, (old, new))
+    with pytest.raises(OutsideAnalyticModel, match=reason):
+        read_params(load_model(bad), bad)
+
+
+@pytest.mark.parametrize("old,new,reason", [
+    ('<geom name="floor" type="plane"', '<geom name="floor" type="plane" euler="0.01 0 0"', "level plane"),
+    ('condim="3"', 'condim="6"', "condim 3"),
+    ('<body name="shell" pos="0 0 0.226">', '<body name="shell" pos="0 0 0.3">', "start touching the floor"),
+    ('<inertial pos="0 0 -0.065" mass="1.795" diaginertia="0.0074 0.0074 0.0074"/>',
+     '<inertial pos="0 0 -0.065" mass="1.795" fullinertia="0.0074 0.0074 0.0074 0.001 0 0"/>', "principal axis"),
+])
+def test_contact_mechanisms_outside_the_analytic_model(variant, old, new, reason):
+    bad = variant(CONTACT_MODEL, (old, new))
+    with pytest.raises(OutsideAnalyticModel, match=reason):
+        read_params(load_model(bad), bad)
+
+
+def test_contact_position_is_a_displacement(variant):
+    """A shell placed at x = 1 m still compares as travel from its start."""
+    moved = variant(CONTACT_MODEL, ('<body name="shell" pos="0 0 0.226">', '<body name="shell" pos="1 0.5 0.226">'))
+    from crossval.systems.shell_pendulum import run
+    records = run(moved, "open_loop", quick=True)
+    key = next(r for r in records if r.candidate == "mujoco_contact" and r.metric == "ball_position_max_abs_m")
+    assert key.passed and key.value < 2e-8
+
+
+def test_timestep_that_does_not_divide_the_hold_is_a_model_error(variant, capsys):
+    bad = variant(DEFAULT_MODEL, ('timestep="0.0005"', 'timestep="0.0003"'))
+    assert main(["run", "shell_pendulum", "--model", str(bad), "--quiet"]) == 2
+    assert "not a multiple of the MuJoCo timestep" in capsys.readouterr().err
+
+
+def test_errors_cross_process_boundaries(variant, capsys):
+    """With several processes a simulation error still ends in its clear message, exit 2."""
+    import pickle
+    e = pickle.loads(pickle.dumps(SimulationError("f.xml", "boom")))
+    assert str(e) == "f.xml: boom"
+    bad = variant(DEFAULT_MODEL, ('solref="-4e6 -4000"', 'solref="-4e9 -1.3e5"'))
+    assert main(["run", "shell_pendulum", "--model", str(bad), "--jobs", "2", "--quiet"]) == 2
+    assert "MuJoCo warning" in capsys.readouterr().err
+
+
 def test_contact_model_without_damper_is_an_error(variant):
     bad = variant(CONTACT_MODEL, ('name="shell_rolling_damper"', 'name="damper"'))
     with pytest.raises(ModelError, match="shell_rolling_damper"):

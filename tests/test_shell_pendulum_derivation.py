@@ -26,6 +26,19 @@ def test_printed_energies_equal_the_physical_energies(name):
     assert mism["T"] < 1e-13 and mism["V"] < 1e-13
 
 
+@pytest.mark.parametrize("name", NAMES)
+def test_printed_and_physical_routes_give_the_same_equations(name):
+    """Second route at the level of the equations: Lagrange on the printed T, V."""
+    a, b = derive(name, "physical").entries(), derive(name, "printed").entries()
+    import sympy as sp
+    pts = random_states(10, seed=11)
+    for entry in a:
+        f = sp.lambdify(list(pts[0]), [a[entry], b[entry]], "math")
+        for p in pts:
+            x, y = f(*p.values())
+            assert abs(x - y) <= 1e-12 * max(1.0, abs(x)), (entry, x, y)
+
+
 def test_comparison_detects_a_wrong_entry(monkeypatch):
     """The check can fail: a sign flipped in the print is reported as a disagreement."""
     book = {k: dict(v) for k, v in handbook.HANDBOOK.items()}

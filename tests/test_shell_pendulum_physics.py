@@ -7,6 +7,7 @@ import pytest
 
 from analytic.shell_pendulum.numeric import numeric_model
 from analytic.shell_pendulum.simulate import TIGHT, simulate
+from crossval.mjcf import check_data
 from crossval.signals import DiscretePI, OpenLoop, RaisedCosinePulse
 from crossval.systems.shell_pendulum import CONTACT_MODEL, DEFAULT_MODEL
 from crossval.systems.shell_pendulum.convergence import convergence_study
@@ -58,6 +59,7 @@ def test_mujoco_energy_is_conserved_without_damping(path):
     for _ in range(200):
         mujoco.mj_step(sim.model, data, nstep=int(round(0.01 / sim.model.opt.timestep)))
         worst = max(worst, abs(sim.energy(data) - E0))
+    check_data(sim.model, data, path)
     assert worst < 1e-7 * swing
     assert abs(data.qpos[sim.layout.pendulum_qpos]) > 0.1 or abs(data.qvel).max() > 0.1  # it moved
 

@@ -29,8 +29,9 @@ angle, where it is absolute, is counter-clockwise as in the paper's Fig. 1.
 =====  ======================================  ==========================  ============
  form  q1, q2                                   S                           Q(tau)
 =====  ======================================  ==========================  ============
-  A    q1 = motor angle (ball rel. to pendulum, ((1, 1), (0, 1))          (-tau, 0)
-       same sense), q2 = pendulum absolute
+  A    q1 = theta_b - theta_p (ball relative    ((1, 1), (0, 1))          (-tau, 0)
+       to pendulum, = -motor angle),
+       q2 = pendulum absolute
   B    q1 = ball absolute, *clockwise*;         ((-1, 0), (0, 1))          (tau, tau)
        q2 = pendulum absolute, ccw
   C    q1 = ball absolute, q2 = motor angle     ((1, 0), (1, 1))           (0, tau)
@@ -116,7 +117,7 @@ FORMULATIONS: dict[str, Formulation] = {
     f.name: f
     for f in (
         Formulation("A", "Absolute pendulum angle, relative ball angle in same direction",
-                    "motor angle theta_p - theta_b (ball relative to pendulum, same sense)",
+                    "theta_b - theta_p: ball relative to pendulum, same sense (= -motor angle)",
                     "pendulum absolute angle, ccw", ((1, 1), (0, 1))),
         Formulation("B", "Absolute ball angle, absolute pendulum angle in opposite direction",
                     "ball absolute angle, clockwise (x = x0 + R q1)",

@@ -77,18 +77,6 @@ class NumericModel:
         f = self.formulation
         return f.excess_torque_map() if self.excess else f.motor_torque_map()
 
-    def rhs_factory(self) -> Callable[[float, np.ndarray, float], np.ndarray]:
-        """Return ``f(t, x, tau) -> x'`` with parameters bound (fast closure)."""
-        acc = _acceleration_function(self.formulation.name)
-        k1, k2 = (float(v) for v in self.torque_map())
-        p = self.params.as_tuple()
-
-        def rhs(t: float, x: np.ndarray, tau: float) -> np.ndarray:
-            a1, a2 = acc(x[0], x[1], x[2], x[3], k1 * tau, k2 * tau, *p)
-            return np.array((x[2], x[3], a1, a2))
-
-        return rhs
-
     def energy(self, x: np.ndarray) -> np.ndarray:
         """Total mechanical energy T + V [J] along states ``x`` (shape (n, 4))."""
         fn = _energy_function(self.formulation.name)

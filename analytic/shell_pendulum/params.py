@@ -186,6 +186,8 @@ def read_params(model: mujoco.MjModel, path: str | Path) -> tuple[ShellPendulumP
             model.jnt_pos[model.body_jntadr[pend]]) > _TOL:
         raise OutsideAnalyticModel(path, "the pendulum joint must sit at the shell centre")
 
+    _check_allowed(model, path, lay, data)
+
     # --- parameters -----------------------------------------------------------------
     M1 = positive(path, "shell mass (body 'shell' <inertial mass>)", model.body_mass[shell])
     M2 = positive(path, "pendulum mass (body 'pendulum' <inertial mass>)", model.body_mass[pend])
@@ -212,6 +214,90 @@ def read_params(model: mujoco.MjModel, path: str | Path) -> tuple[ShellPendulumP
     else:
         R, c1 = _contact_radius_and_damping(model, path, lay)
     return ShellPendulumParams(M1, M2, R, e, J1, J2, c1, c2, g), lay
+
+
+def _check_allowed(model: mujoco.MjModel, path, lay: ShellPendulumLayout, data) -> None:
+    """Everything the derivation leaves out must be absent (an allowed set, not a blacklist)."""
+    out = lambda why: OutsideAnalyticModel(path, why)  # noqa: E731
+    D = mujoco.mjtDisableBit
+    if model.opt.density or model.opt.viscosity or np.any(model.opt.wind):
+        raise out("fluid forces (option density/viscosity/wind) are not in the analytic model")
+    for bit, why in ((D.mjDSBL_GRAVITY, "gravity"), (D.mjDSBL_DAMPER, "joint damping"),
+                     (D.mjDSBL_ACTUATION, "actuation"), (D.mjDSBL_CONSTRAINT, "constraints"),
+                     (D.mjDSBL_EQUALITY if lay.kind == "planar" else D.mjDSBL_CONTACT,
+                      "the rolling device")):
+        if model.opt.disableflags & int(bit):
+            raise out(f"option flag disables {why}, which the analytic model includes")
+    if np.any(model.body_gravcomp):
+        raise out("gravity compensation (gravcomp) is not in the analytic model")
+    if np.any(model.dof_dampingpoly) or np.any(model.actuator_damping) or np.any(model.actuator_dampingpoly):
+        raise out("polynomial or actuator damping is not in the analytic model (viscous only)")
+    if model.ntendon:
+        raise out("tendons are not in the analytic model")
+    m = lay.motor
+    if model.actuator_ctrllimited[m] or model.actuator_forcelimited[m] or np.any(model.jnt_actfrclimited):
+        raise out("actuator 'pendulum_motor' is ctrl- or force-limited: the analytic model has no "
+                  "torque saturation")
+    expected = {"planar": {"pendulum_motor"}, "contact": {"pendulum_motor", ROLLING_DAMPER}}[lay.kind]
+    names = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(model.nu)}
+    if lay.kind == "contact" and ROLLING_DAMPER not in names:
+        raise ModelError(path, f"missing required actuator '{ROLLING_DAMPER}' (the damper realizing c1 "
+                         "on the shell's rotation about the rolling axis)")
+    if names != expected:
+        raise out(f"actuators {sorted(names - expected)} are not in the analytic model"
+                  if names - expected else f"missing actuators {sorted(expected - names)}")
+    if np.any(model.body_quat[lay.pendulum] != [1, 0, 0, 0]) or np.any(model.body_quat[lay.shell] != [1, 0, 0, 0]):
+        raise out("the shell and pendulum bodies must not be rotated in the MJCF (angles start at zero)")
+    if lay.kind == "planar":
+        joints = _body_joints(model, lay.shell)
+        if [int(model.jnt_type[j]) for j in joints] != [int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE)]:
+            raise out("planar model: the shell's slide joint must come before its hinge (else the "
+                      "slide axis turns with the shell)")
+        if np.linalg.norm(model.jnt_pos[joints[1]]) > _TOL:
+            raise out("planar model: the shell hinge must sit at the shell centre (pos 0 0 0)")
+        if model.neq != 1 or not model.eq_active0[0]:
+            raise out(f"planar model: exactly one active equality, '{ROLLING_COUPLING}', is expected")
+    else:
+        if model.neq:
+            raise out("contact model: equality constraints are not in the analytic model")
+        q0 = model.qpos0[lay.shell_angle_qpos:lay.shell_angle_qpos + 4]
+        if np.linalg.norm(q0 - [1, 0, 0, 0]) > _TOL:
+            raise out("contact model: the shell must start unrotated")
+        axis_local = np.asarray(model.jnt_axis[model.body_jntadr[lay.pendulum]], float)
+        for b, name in ((lay.shell, "shell"), (lay.pendulum, "pendulum")):
+            rot = np.empty(9)
+            mujoco.mju_quat2Mat(rot, model.body_iquat[b])
+            rot = rot.reshape(3, 3)
+            I = rot @ np.diag(model.body_inertia[b]) @ rot.T
+            Ia = I @ axis_local
+            if np.linalg.norm(Ia - (axis_local @ Ia) * axis_local) > 1e-9 * max(1.0, np.abs(Ia).max()):
+                raise out(f"contact model: the rolling axis must be a principal axis of the {name} "
+                          "inertia (products of inertia would turn the 3D shell out of its plane)")
+        _check_floor(model, path, lay)
+
+
+def _check_floor(model: mujoco.MjModel, path, lay: ShellPendulumLayout) -> None:
+    """Contact model: a level floor plane at z = 0, touched by the shell at the start."""
+    out = lambda why: OutsideAnalyticModel(path, why)  # noqa: E731
+    sphere = _shell_sphere(model, path, lay, collide=True)
+    floors = set(model.pair_geom1[model.pair_geom2 == sphere]) | set(model.pair_geom2[model.pair_geom1 == sphere])
+    if model.npair != 1 or len(floors) != 1:
+        raise out("contact model: exactly one contact pair, shell sphere against the floor, is expected")
+    floor = int(next(iter(floors)))
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    normal = data.geom_xmat[floor].reshape(3, 3)[:, 2]
+    if (model.geom_type[floor] != mujoco.mjtGeom.mjGEOM_PLANE or np.linalg.norm(normal - [0, 0, 1]) > _TOL
+            or abs(data.geom_xpos[floor, 2]) > _TOL):
+        raise out("contact model: the floor must be a level plane at z = 0")
+    if model.pair_dim[0] != 3:
+        raise out("contact model: the contact pair must have condim 3 (no rolling or torsional "
+                  "friction: c1 is the viscous damper)")
+    R = model.geom_size[sphere, 0]
+    z0 = model.qpos0[lay.shell_x_qpos + 2]
+    if abs(z0 - R) > 1e-6 * R:
+        raise out(f"contact model: the shell must start touching the floor (centre height {z0} m, "
+                  f"radius {R} m)")
 
 
 def _collides(model: mujoco.MjModel, geom: int) -> bool:

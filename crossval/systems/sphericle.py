@@ -50,36 +50,50 @@ SETTLE = 0.2           # s, MuJoCo settles its contact penetration before t = 0
 CONVERGENCE_STEPS = (1e-3, 5e-4, 2.5e-4)   # s, extra MuJoCo timesteps of the study
 
 # ----------------------------------------------------------------------------
-# Tolerances, each with its reason. implicitfast is first order: the global error of
-# a smooth observable is c * dt. The constants c (max error / dt over the scenario
-# window) were measured with a timestep sweep dt = 1e-3, 5e-4, 2.5e-4, 1e-4 s and are
-# constant to 2 % across it (turning, 10 s: track 1.57 m/s, w_s 5.6 rad/s^2,
-# (w_uy, w_uz) 1.83 rad/s^2, shell / cart orientation 4.8 / 5.7 rad/s; straight,
-# 6 s: x 0.075 m/s, cart pitch 0.153 rad/s; see notes/sphericle.md). Each tolerance
-# is 1.5 x c x dt at the MJCF timestep dt = 1e-4 s, so a modelling error of that size
-# or the loss of first-order convergence fails.
-# Contact softness: penetration ~7.4e-7 m makes the rolling radius rho - 3.7e-7 m
-# (relative 2.5e-6: 2.5e-6 m per m of travel, 2.5e-6 |w| in angular rates); the
-# noslip post-solver leaves a contact-point slip speed < 1e-7 m/s and a spin rate
-# ~1e-9 rad/s; the side-slip damper (kv = 1e6) leaves |w_ux| < 1e-6 rad/s (cart offset
-# < rho * 3e-6 rad = 5e-7 m). These set a floor of a few 1e-6 (visible in the
-# straight roll's angular velocity), below the integrator error elsewhere.
+# Tolerances, each with its reason.
+# Integrator error: implicitfast is first order, the global error of a smooth
+# observable is c(t) dt. Rather than constants c measured once for the default
+# parameters (they change with the parameters: a 4 kg cart doubles the energy-drift
+# constant), every dt-limited comparison runs the same MuJoCo scenario a second time
+# at 2 dt (step doubling, on its own copy of the model) and uses the a-posteriori
+# estimate  est = max_t |obs(2 dt) - obs(dt)| = max_t |c(t)| dt (1 + O(dt)).
+# Over dt = 1e-3 ... 1e-4 s the error/dt constants are constant to 2 % (notes), so
+# the measured difference to the analytic model equals est to ~2 % when the models
+# agree; the tolerance 1.5 (est + floor) fails a modelling error >= ~0.5 c dt or a
+# loss of first-order convergence, exactly as the former fixed 1.5 c dt did (for the
+# default model the computed tolerances are no larger than those constants:
+# DEFAULT_MODEL_TOL, checked by the tests). These tolerances are computed from the
+# run, but they are physical bounds: the truncation error of the integrator.
+# Contact floor (does not scale with dt, so step doubling cannot see it): the
+# penetration delta (measured, ~7.4e-7 m) makes the rolling radius rho - delta/2;
+# it enters the effective inertia squared (M r^2), a relative perturbation
+# rel = 2 (delta / 2) / rho = delta / rho (~4.9e-6) of the dynamics; floor =
+# rel x max |observable| (x: distance, rates: |w|, orientations: total rotation).
+# Measured: the dt -> 0 (Richardson) residual of the straight roll's shell angular
+# velocity is 0.99 rel |w|max, and 0.95 rel |w|max with solref 4 ms (4x the
+# penetration): it is this floor, and it dominates that one comparison. Other violations are smaller still: contact
+# slip < 1e-7 m/s, spin ~1e-9 rad/s while driving; side-slip |w_ux| < 1e-6 rad/s.
+# Energy: floor = the damper's dissipation kv int w_ux^2 dt, measured.
 # ----------------------------------------------------------------------------
+STEP_DOUBLING_FACTOR = 1.5
+
 TOL = {
     ("turning", "track_8s_max_abs_m"): (1e-4, "issue aim; first order c*dt with c = 0.69 m/s over 8 s: 6.9e-5 m"),
-    ("turning", "shell_angvel_max_abs_rad_s"): (8.5e-4, "1.5 c dt, c = 5.6 rad/s^2"),
-    ("turning", "cart_relrate_max_abs_rad_s"): (2.8e-4, "1.5 c dt, c = 1.83 rad/s^2"),
-    ("turning", "shell_orientation_max_rad"): (7.2e-4, "1.5 c dt, c = 4.8 rad/s"),
-    ("turning", "cart_orientation_max_rad"): (8.5e-4, "1.5 c dt, c = 5.7 rad/s"),
     ("turning", "convergence_order"): (0.9, "implicitfast is first order: slope of log error vs log dt >= 0.9"),
-    ("straight", "shell_x_max_abs_m"): (1.5e-5, "1.5 c dt, c = 0.075 m/s, + rolling-radius floor 2.5e-6/m"),
-    ("straight", "shell_angvel_max_abs_rad_s"): (1e-5, "c dt = 1.4e-6 (c = 0.014 rad/s^2) + contact floor "
-                                                        "2.5e-6 |w| (|w| <= 1.6 rad/s), x 1.5"),
-    ("straight", "cart_pitch_max_abs_rad"): (2.3e-5, "1.5 c dt, c = 0.153 rad/s"),
     ("free_swing", "energy_rel_drift_analytic"): (1e-8, "DOP853 rtol 1e-10 over 500 restarts"),
-    ("free_swing", "energy_rel_drift_mujoco"): (9.8e-4, "first-order implicitfast energy error c dt, "
-                                                         "c = 6.55 1/s (1.30e-3, 6.55e-4, 3.3e-4 at dt = 2e-4, "
-                                                         "1e-4, 5e-5 s), x 1.5; damper loss kv w_ux^2 < 3 % of it"),
+}
+
+#: The former fixed tolerances (1.5 c dt with c measured on the default model at
+#: dt = 1e-4 s); the computed tolerances must not exceed them for that model.
+DEFAULT_MODEL_TOL = {
+    ("turning", "shell_angvel_max_abs_rad_s"): 8.5e-4,
+    ("turning", "cart_relrate_max_abs_rad_s"): 2.8e-4,
+    ("turning", "shell_orientation_max_rad"): 7.2e-4,
+    ("turning", "cart_orientation_max_rad"): 8.5e-4,
+    ("straight", "shell_x_max_abs_m"): 1.5e-5,
+    ("straight", "shell_angvel_max_abs_rad_s"): 1e-5,
+    ("straight", "cart_pitch_max_abs_rad"): 2.3e-5,
+    ("free_swing", "energy_rel_drift_mujoco"): 9.8e-4,
 }
 
 
@@ -150,6 +164,8 @@ class MujocoRun:
     energy: np.ndarray          # mechanical energy at boundaries [J]
     timestep: float
     wall_s: float
+    settle: dict                # end-of-settle residuals (see _settle_check)
+    side_slip_preload: float    # initial w_ux of the damper preload [rad/s]
 
 
 def _ids(model):
@@ -201,14 +217,18 @@ def run_mujoco(model: mujoco.MjModel, path, params: Params, inputs: np.ndarray,
         if model.actuator_ctrllimited[a] and (inputs[:, col].min() < lo or inputs[:, col].max() > hi):
             raise SimulationError(path, f"input {col} leaves the ctrlrange [{lo}, {hi}] of actuator {a}: "
                                         "MuJoCo would clamp it and the two sides would see different inputs")
+    # start protocol: settle the contact at zero input, then reset to rest (t = 0)
+    data.ctrl[:] = 0.0
     for _ in range(int(round(SETTLE / dt))):
         mujoco.mj_step(model, data)
     check_data(model, data, path)
+    settle = _settle_check(model, data, path, params)
     data.qvel[:] = 0.0
     data.qpos[:2] = 0.0
     if cart_quat0 is not None:
         data.qpos[7:11] = cart_quat0
     data.time = 0.0
+    preload = preload_side_slip_damper(model, data, path)
     n = len(inputs)
     qp = np.empty((n * nsub + 1, model.nq))
     qv = np.empty((n * nsub + 1, model.nv))
@@ -236,7 +256,67 @@ def run_mujoco(model: mujoco.MjModel, path, params: Params, inputs: np.ndarray,
     vc = qv[:, 0:3] + np.cross(w_world, np.column_stack([0 * pen, 0 * pen, arm]))
     energy = np.array([_mechanical_energy(model, params, qp[j], qv[j]) for j in b])
     return MujocoRun(b * dt, states, u1u2, np.abs(qv[:, 6]), np.abs(w_world[:, 2]),
-                     np.hypot(vc[:, 0], vc[:, 1]), pen, energy, dt, wall)
+                     np.hypot(vc[:, 0], vc[:, 1]), pen, energy, dt, wall, settle, preload)
+
+
+#: settle acceptance: residual vertical speed of the shell after SETTLE [m/s]. With the
+#: contact's time constant (2 ms) it leaves a penetration error < 2e-7 m, below the
+#: static penetration (7.4e-7 m) that the settle is there to establish.
+SETTLE_MAX_VZ = 1e-4
+
+
+def _settle_check(model, data, path, params) -> dict:
+    """Residuals of the zero-input settle; raise if the shell is not resting on the floor."""
+    if data.ncon != 1:
+        raise SimulationError(path, f"after the {SETTLE} s settle at zero input there are {data.ncon} "
+                                    "contacts; the shell must rest on the floor with exactly one contact "
+                                    "(is it resting at z = rho, do other geoms collide?)")
+    vz = float(abs(data.qvel[2]))
+    if vz > SETTLE_MAX_VZ:
+        raise SimulationError(path, f"the shell has not settled after {SETTLE} s at zero input: vertical "
+                                    f"speed {vz:.3g} m/s > {SETTLE_MAX_VZ:g} (does it start resting on the floor?)")
+    return dict(drift_m=float(np.hypot(*data.qpos[:2])), speed=float(np.abs(data.qvel[:3]).max()),
+                rate=float(np.abs(data.qvel[3:]).max()), vz=vz,
+                penetration_m=float(params.shell_radius - data.qpos[2]))
+
+
+def preload_side_slip_damper(model, data, path, max_iter: int = 20) -> float:
+    """Set the cart's initial side-slip rate w_ux so that the damper already carries its
+    constraint torque at t = 0; return that w_ux [rad/s].
+
+    Why: the no-side-slip device is a damper, tau = -kv w_ux. Released from rest
+    (w_ux = 0) it carries no torque in the first step, and implicitfast's implicit
+    damping enters only the velocity update, not the constraint (contact) solve. So
+    in the first steps the floor friction is computed as if the cart could roll
+    sideways freely: it is too small (1.7 N instead of 3.9 N after a tilted release)
+    and the contact slips, up to 7.3e-4 m/s for ~3 ms, until the damper torque has
+    built up over ~10 steps. An ideal constraint carries its torque from t = 0; the
+    damper does so at its steady side-slip rate w_ux = -tau/kv (~6e-7 rad/s for the
+    free swing, 0 when the cart hangs straight). That rate is the fixed point of one
+    zero-input MuJoCo step, w -> w_ux(after the step), found by secant iteration
+    (the map is affine to round-off); only qvel[w_ux] of the initial state changes.
+    """
+    import copy
+    dof = model.jnt_dofadr[model.joint("cart_ball").id]
+
+    def step_from(w):
+        d = copy.copy(data)
+        d.qvel[dof] = w
+        mujoco.mj_step(model, d)
+        return float(d.qvel[dof])
+
+    w0, f0 = 0.0, step_from(0.0)
+    w1 = f0
+    for _ in range(max_iter):
+        f1 = step_from(w1)
+        g0, g1 = f0 - w0, f1 - w1
+        if abs(g1) <= 1e-9 * abs(w1) + 1e-15:
+            data.qvel[dof] = w1
+            return w1
+        if g1 == g0:
+            break
+        w0, f0, w1 = w1, f1, w1 - g1 * (w1 - w0) / (g1 - g0)
+    raise SimulationError(path, "the side-slip damper preload did not converge (fixed point of one step)")
 
 
 def _world_omega(quats, w_local):
@@ -277,6 +357,27 @@ def _rec(scenario, reference, candidate, metric, value, wall, note="", tol_key=N
                  note="; ".join(x for x in (reason, note) if x))
 
 
+def _rec_sd(scenario, reference, candidate, metric, value, est, floor, wall, note=""):
+    """Record judged against 1.5 (step-doubling estimate + contact floor); see 'Tolerances'."""
+    tol = STEP_DOUBLING_FACTOR * (est + floor)
+    reason = (f"tol = {STEP_DOUBLING_FACTOR:g} (step-doubling est {est:.3g} + contact floor {floor:.3g}): "
+              "first-order integrator error bound |obs(2dt) - obs(dt)| measured on this model")
+    return judge(NAME, scenario, reference, candidate, metric, value, tol, wall,
+                 note="; ".join(x for x in (reason, note) if x))
+
+
+def run_doubled(path, params, inputs, timestep, cart_quat0=None) -> "MujocoRun":
+    """The same MuJoCo run at twice the MJCF timestep, on its own copy of the model."""
+    mc = load_model(path)
+    mc.opt.timestep = 2.0 * timestep
+    return run_mujoco(mc, path, params, inputs, cart_quat0=cart_quat0)
+
+
+def _rolling_rel(m: "MujocoRun", params) -> float:
+    """Contact floor of a run, relative: delta / rho (see 'Tolerances')."""
+    return float(m.penetration.max() / params.shell_radius)
+
+
 def _load(model_path):
     path = Path(model_path) if model_path is not None else DEFAULT_MODEL
     model = load_model(path)
@@ -287,7 +388,6 @@ def constraint_records(scenario, m: MujocoRun, params: Params, wall) -> list[Cas
     """Constraint violations of the MuJoCo model (informational: no tolerance is
     meaningful beyond 'small against the compared differences', so reported only)."""
     side_angle = float(np.sum(m.side_slip_rate[1:]) * m.timestep)
-    late = slice(int(round(0.01 / m.timestep)), None)
     return [
         judge(NAME, scenario, "constraint", "mujoco", "side_slip_rate_max_rad_s", m.side_slip_rate.max(), None, wall,
               note=f"|w_ux| of the cart (no-side-slip damper kv={params.side_slip_damping:g} N m s/rad)"),
@@ -299,12 +399,15 @@ def constraint_records(scenario, m: MujocoRun, params: Params, wall) -> list[Cas
               note="horizontal speed of the shell point at the contact"),
         judge(NAME, scenario, "constraint", "mujoco", "penetration_max_m", m.penetration.max(), None, wall,
               note="rolling radius is rho - penetration/2"),
-        judge(NAME, scenario, "constraint", "mujoco", "contact_slip_speed_max_after_10ms_m_s",
-              m.slip_speed[late].max(), None, wall,
-              note="excludes the first 10 ms: MuJoCo builds the contact forces over ~10 steps after a "
-                   "release from a non-equilibrium state (free_swing)"),
-        judge(NAME, scenario, "constraint", "mujoco", "spin_rate_max_after_10ms_rad_s",
-              m.spin_rate[late].max(), None, wall, note="excludes the first 10 ms"),
+        judge(NAME, scenario, "constraint", "mujoco", "start_side_slip_preload_rad_s", abs(m.side_slip_preload),
+              None, wall, note="initial |w_ux| that makes the damper carry its constraint torque at t = 0 "
+                               "(preload_side_slip_damper); 0 when the cart hangs straight"),
+        judge(NAME, scenario, "constraint", "mujoco", "settle_drift_m", m.settle["drift_m"], None, wall,
+              note=f"horizontal drift of the shell during the {SETTLE} s zero-input settle (then reset to 0)"),
+        judge(NAME, scenario, "constraint", "mujoco", "settle_residual_speed_max_m_s", m.settle["speed"], None, wall,
+              note="max |shell velocity| at the end of the zero-input settle, zeroed at t = 0"),
+        judge(NAME, scenario, "constraint", "mujoco", "settle_residual_rate_max_rad_s", m.settle["rate"], None, wall,
+              note="max |angular rate| (shell, cart) at the end of the settle, zeroed at t = 0"),
     ]
 
 
@@ -315,17 +418,26 @@ def _scenario_straight(path, model, params, store=None):
     u = sig.held()
     t0 = time.perf_counter()
     m = run_mujoco(model, path, params, u)
+    m2 = run_doubled(path, params, u, m.timestep)
     a = dyn.simulate_zoh(params, m.states[0], u, PERIOD)
     wall = time.perf_counter() - t0
     dx = np.abs(a.states[:, :2] - m.states[:, :2]).max(1)
     dnu = np.abs(a.states[:, 10:12] - m.states[:, 10:12]).max(1)
-    dpitch = np.abs(_cart_pitch(a.states) - _cart_pitch(m.states))
+    pitch = _cart_pitch(m.states)
+    dpitch = np.abs(_cart_pitch(a.states) - pitch)
+    rel = _rolling_rel(m, params)
+    est_x = np.abs(m2.states[:, :2] - m.states[:, :2]).max()
+    est_w = np.abs(m2.states[:, 10:12] - m.states[:, 10:12]).max()
+    est_p = np.abs(_cart_pitch(m2.states) - pitch).max()
     ref, cand = "analytic:dynamic", "mujoco"
-    out += [_rec("straight", ref, cand, "shell_x_max_abs_m", dx.max(), wall),
+    out += [_rec_sd("straight", ref, cand, "shell_x_max_abs_m", dx.max(), est_x,
+                    rel * np.abs(m.states[:, :2]).max(), wall),
             judge(NAME, "straight", ref, cand, "shell_x_rms_m", _rms(dx), None, wall),
-            _rec("straight", ref, cand, "shell_angvel_max_abs_rad_s", dnu.max(), wall),
+            _rec_sd("straight", ref, cand, "shell_angvel_max_abs_rad_s", dnu.max(), est_w,
+                    rel * np.abs(m.states[:, 10:12]).max(), wall),
             judge(NAME, "straight", ref, cand, "shell_angvel_rms_rad_s", _rms(dnu), None, wall),
-            _rec("straight", ref, cand, "cart_pitch_max_abs_rad", dpitch.max(), wall),
+            _rec_sd("straight", ref, cand, "cart_pitch_max_abs_rad", dpitch.max(), est_p,
+                    rel * np.abs(pitch).max(), wall),
             judge(NAME, "straight", ref, cand, "cart_pitch_rms_rad", _rms(dpitch), None, wall)]
     out += constraint_records("straight", m, params, wall)
     # small input: linearized longitudinal model (force input) against MuJoCo
@@ -335,22 +447,25 @@ def _scenario_straight(path, model, params, store=None):
     ms = run_mujoco(model, path, params, us)
     xi_lin = simulate_longitudinal(params, us[:, 0])
     xi_mj = longitudinal_state(ms.states, params)
+    xi_mj2 = longitudinal_state(run_doubled(path, params, us, ms.timestep).states, params)
     wall = time.perf_counter() - t0
     pitch_max = float(np.abs(xi_mj[:, 0] - xi_mj[:, 1]).max())
     dth = np.abs(xi_lin[:, 0] - xi_mj[:, 0]) * params.shell_radius
     dpi = np.abs((xi_lin[:, 0] - xi_lin[:, 1]) - (xi_mj[:, 0] - xi_mj[:, 1]))
     # tolerance: the neglected terms are relative O(beta^2) (sin b - b ~ b^3/6,
-    # centrifugal l b'^2), bound beta_max^2 * signal peak, plus the integrator error,
-    # which scales with the input amplitude in this linear regime: 1.5 * (0.1 c) * dt
-    # with the 1 N pulse's c (x: 0.075 m/s, pitch: 0.153 rad/s).
-    scale = SIGNALS["straight_small"].forward.amp / SIGNALS["straight"].forward.amp
-    tol_x = pitch_max ** 2 * np.abs(xi_mj[:, 0]).max() * params.shell_radius + 1.5 * scale * 0.075 * ms.timestep
-    tol_p = pitch_max ** 3 + 1.5 * scale * 0.153 * ms.timestep
+    # centrifugal l b'^2), bound beta_max^2 * signal peak, plus 1.5 x the integrator
+    # error estimated by step doubling of this small-pulse run (see 'Tolerances').
+    est_th = np.abs(xi_mj2[:, 0] - xi_mj[:, 0]).max() * params.shell_radius
+    est_pi = np.abs((xi_mj2[:, 0] - xi_mj2[:, 1]) - (xi_mj[:, 0] - xi_mj[:, 1])).max()
+    tol_x = pitch_max ** 2 * np.abs(xi_mj[:, 0]).max() * params.shell_radius + STEP_DOUBLING_FACTOR * est_th
+    tol_p = pitch_max ** 3 + STEP_DOUBLING_FACTOR * est_pi
     out += [judge(NAME, "straight", "analytic:linear_longitudinal", "mujoco", "small_shell_x_max_abs_m",
                   dth.max(), tol_x, wall,
-                  note=f"0.1 N pulse, |beta|max={pitch_max:.3g} rad; tol = beta_max^2 rho theta_max + 1.5 (0.1 c) dt"),
+                  note=f"0.1 N pulse, |beta|max={pitch_max:.3g} rad; tol = beta_max^2 rho theta_max "
+                       f"(linearization) + 1.5 x step-doubling est {est_th:.3g} m (integrator)"),
             judge(NAME, "straight", "analytic:linear_longitudinal", "mujoco", "small_cart_pitch_max_abs_rad",
-                  dpi.max(), tol_p, wall, note="tol = beta_max^3 + 1.5 (0.1 c) dt, c = 0.153 rad/s")]
+                  dpi.max(), tol_p, wall, note=f"tol = beta_max^3 (linearization) + 1.5 x step-doubling est "
+                                               f"{est_pi:.3g} rad (integrator)")]
     if store is not None:
         store["straight"] = dict(m=m, a=a, ms=ms, xi_lin=xi_lin, xi_mj=xi_mj)
     return out
@@ -388,6 +503,7 @@ def _scenario_turning(path, model, params, store=None, quick=False):
     t0 = time.perf_counter()
     m = run_mujoco(model, path, params, u)
     t_mj = m.wall_s
+    m2 = run_doubled(path, params, u, m.timestep)
     t1 = time.perf_counter()
     a = dyn.simulate_zoh(params, m.states[0], u, PERIOD)
     t_an = time.perf_counter() - t1
@@ -399,22 +515,29 @@ def _scenario_turning(path, model, params, store=None, quick=False):
     dnu = np.abs(a.states[:, 10:14] - m.states[:, 10:14])
     es, eu = _orientation_errors(a.states, m.states)
     v_an = np.array([quat_to_mat(q)[2, 2] for q in a.states[:, 2:6]])
+    rel = _rolling_rel(m, params)
+    est_nu = np.abs(m2.states[:, 10:14] - m.states[:, 10:14])
+    est_s, est_u = _orientation_errors(m2.states, m.states)
+    rot_total = float(np.sum([rotation_angle(quat_to_mat(p), quat_to_mat(q)) for p, q in
+                              zip(a.states[:-1, 2:6], a.states[1:, 2:6])]))
+    nu_max = np.abs(m.states[:, 10:14]).max(0)
     out += [
         _rec("turning", ref, cand, "track_8s_max_abs_m", track[:i8 + 1].max(), wall,
              note=f"travel over 8 s = {dist8:.3f} m"),
         judge(NAME, "turning", ref, cand, "track_8s_rms_m", _rms(track[:i8 + 1]), None, wall),
         judge(NAME, "turning", ref, cand, "track_10s_max_abs_m", track.max(), None, wall),
-        _rec("turning", ref, cand, "shell_angvel_max_abs_rad_s", dnu[:, :2].max(), wall),
+        _rec_sd("turning", ref, cand, "shell_angvel_max_abs_rad_s", dnu[:, :2].max(), est_nu[:, :2].max(),
+                rel * nu_max[:2].max(), wall),
         judge(NAME, "turning", ref, cand, "shell_angvel_rms_rad_s", _rms(dnu[:, :2]), None, wall),
-        _rec("turning", ref, cand, "cart_relrate_max_abs_rad_s", dnu[:, 2:].max(), wall),
+        _rec_sd("turning", ref, cand, "cart_relrate_max_abs_rad_s", dnu[:, 2:].max(), est_nu[:, 2:].max(),
+                rel * nu_max[2:].max(), wall),
         judge(NAME, "turning", ref, cand, "cart_relrate_rms_rad_s", _rms(dnu[:, 2:]), None, wall),
-        _rec("turning", ref, cand, "shell_orientation_max_rad", es.max(), wall),
+        _rec_sd("turning", ref, cand, "shell_orientation_max_rad", es.max(), est_s.max(), rel * rot_total, wall),
         judge(NAME, "turning", ref, cand, "shell_orientation_rms_rad", _rms(es), None, wall),
-        _rec("turning", ref, cand, "cart_orientation_max_rad", eu.max(), wall),
+        _rec_sd("turning", ref, cand, "cart_orientation_max_rad", eu.max(), est_u.max(), rel * rot_total, wall),
         judge(NAME, "turning", ref, cand, "cart_orientation_rms_rad", _rms(eu), None, wall),
         judge(NAME, "turning", "analytic:dynamic", "analytic:dynamic", "shell_rotation_total_rad",
-              float(np.sum([rotation_angle(quat_to_mat(p), quat_to_mat(q)) for p, q in
-                            zip(a.states[:-1, 2:6], a.states[1:, 2:6])])), None, wall,
+              rot_total, None, wall,
               note="total rotation angle of the shell (large rotations exercised)"),
         judge(NAME, "turning", "analytic:dynamic", "analytic:dynamic", "chart_v_max_abs_rad",
               float(np.max(np.abs(np.arcsin(np.clip(-v_an, -1, 1))))), None, wall,
@@ -480,10 +603,14 @@ def _scenario_kinematic(path, model, params, store=None):
     tol_r = 1.5 * tilt.max()
     ref, cand = "analytic:kinematic(u1,u2 measured)", "mujoco"
     out = [judge(NAME, "kinematic", ref, cand, "track_max_abs_m", track.max(), tol_x, wall,
-                 note=f"tol = 1.5 rho * max cart tilt ({tilt.max():.3g} rad): quasi-static assumption"),
+                 note=f"tol = 1.5 rho * max cart tilt ({tilt.max():.3g} rad), computed from the run but a "
+                      "physical bound: the kinematic model puts the cart at the bottom, a cart tilted by tau "
+                      "shifts the contact point by rho tau against the odometry (exact in planar motion, "
+                      "x = int u1 dt + rho beta); 1.5 covers the 3D coupling"),
            judge(NAME, "kinematic", ref, cand, "track_rms_m", _rms(track), None, wall),
            judge(NAME, "kinematic", ref, cand, "shell_orientation_max_rad", es.max(), tol_r, wall,
-                 note="tol = 1.5 * max cart tilt"),
+                 note="tol = 1.5 * max cart tilt (computed from the run; physical bound: the "
+                      "shell orientation lags the odometry by the cart's tilt angle)"),
            judge(NAME, "kinematic", ref, cand, "shell_orientation_rms_rad", _rms(es), None, wall),
            judge(NAME, "kinematic", "mujoco", "mujoco", "cart_tilt_max_rad", tilt.max(), None, wall)]
     out += constraint_records("kinematic", m, params, wall)
@@ -501,17 +628,21 @@ def _scenario_free_swing(path, model, params, store=None):
     q0 = mat_to_quat(cart_rotation(*FREE_SWING_TILT))
     t0 = time.perf_counter()
     m = run_mujoco(model, path, params, u, cart_quat0=q0)
+    m2 = run_doubled(path, params, u, m.timestep, cart_quat0=q0)
     a = dyn.simulate_zoh(params, m.states[0], u, PERIOD)
     wall = time.perf_counter() - t0
     e_an = np.array([dyn.energy(s, params) for s in a.states])
     scale = params.cart_mass * params.gravity * params.pendulum_length * (1 - np.cos(0.3) * np.cos(0.2))
     drift_an = float(np.ptp(e_an) / scale)
     drift_mj = float(np.abs(m.energy - m.energy[0]).max() / scale)
+    est_e = float(np.abs((m2.energy - m2.energy[0]) - (m.energy - m.energy[0])).max() / scale)
+    damper_loss = float(params.side_slip_damping * np.sum(m.side_slip_rate[1:] ** 2) * m.timestep / scale)
     track = np.hypot(*(a.states[:, :2] - m.states[:, :2]).T)
     out = [_rec("free_swing", "analytic:dynamic", "analytic:dynamic", "energy_rel_drift_analytic", drift_an, wall,
                 note="max-min of T+V over 5 s / initial swing energy"),
-           _rec("free_swing", "mujoco", "mujoco", "energy_rel_drift_mujoco", drift_mj, wall,
-                note="max |E(t)-E(0)| over 5 s / initial swing energy"),
+           _rec_sd("free_swing", "mujoco", "mujoco", "energy_rel_drift_mujoco", drift_mj, est_e, damper_loss, wall,
+                   note="max |E(t)-E(0)| over 5 s / initial swing energy; floor = damper dissipation "
+                        "kv int w_ux^2 dt / swing energy"),
            judge(NAME, "free_swing", "analytic:dynamic", "mujoco", "track_max_abs_m", track.max(), None, wall)]
     out += constraint_records("free_swing", m, params, wall)
     if store is not None:

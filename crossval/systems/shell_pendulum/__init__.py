@@ -15,12 +15,13 @@ import numpy as np
 from analytic.shell_pendulum.derivation import compare_with_handbook, energy_route_mismatch
 from analytic.shell_pendulum.formulations import FORMULATIONS
 from analytic.shell_pendulum.handbook import OCR_FIXES
-from analytic.shell_pendulum.params import read_params
+from analytic.shell_pendulum.params import REQUIRED, ROLLING_COUPLING, read_params
+from crossval.signals import steps_per_period
 from analytic.shell_pendulum.simulate import ODE45, TIGHT
 from crossval.parallel import default_jobs
 from crossval.records import CaseRecord, Erratum, ReportSection, judge
 
-from .evaluate import Task, evaluate
+from .evaluate import Task, evaluate, load_sims
 from .scenarios import SCENARIOS as _SCENARIOS
 from .scenarios import SYSTEM
 
@@ -29,12 +30,14 @@ MODELS = Path(__file__).resolve().parents[3] / "models_xml"
 DEFAULT_MODEL = MODELS / "shell_pendulum.xml"
 CONTACT_MODEL = MODELS / "shell_pendulum_contact.xml"
 SCENARIOS = tuple(_SCENARIOS)
-REQUIRED_NAMES = {"body": ("shell", "pendulum"), "actuator": ("pendulum_motor",)}
+REQUIRED_NAMES = REQUIRED
 
 
 def validate_model(model, label) -> None:
     """Raise ModelError (or OutsideAnalyticModel) if ``model`` cannot be cross-validated."""
     read_params(model, label)
+    for sc in _SCENARIOS.values():
+        steps_per_period(sc.hold_period, model.opt.timestep, label)
 
 
 def _set_shell_radius(spec, radius: float) -> None:
@@ -48,7 +51,7 @@ def _set_shell_radius(spec, radius: float) -> None:
     pos = np.array(shell.pos)
     pos[2] = radius
     shell.pos = pos
-    coupling = spec.equality("rolling")
+    coupling = spec.equality(ROLLING_COUPLING)
     if coupling is not None:
         data = np.array(coupling.data)
         data[1] = -radius
@@ -135,10 +138,13 @@ def report(out_dir: Path, model_path=None, *, jobs: int | None = None, progress=
     jobs = default_jobs() if jobs is None else jobs
     planar = DEFAULT_MODEL if model_path is None else Path(model_path)
     contact = CONTACT_MODEL if model_path is None else None
-    study = Task("open_loop", "convergence", "convergence", path=str(planar))
+    sims = load_sims(planar, contact)
+    planar_sim = sims.get("mujoco_planar")
+    # the timestep study needs the joint-coupled twin (its stiffness is scaled with the step)
+    study = [Task("open_loop", "convergence", "convergence", path=str(planar_sim.path))] if planar_sim else []
     results = evaluate(list(SCENARIOS), planar, contact, jobs=jobs, progress=progress,
-                       extra_tasks=[study])
-    points, orders = results.pop("convergence")
+                       extra_tasks=study)
+    points, orders = results.pop("convergence") if study else ([], {})
     conv_wall = sum(p.wall_s for p in points)
     records = [r for res in results.values() for r in res.records]
     rows, derivation_records = errata()
@@ -148,13 +154,37 @@ def report(out_dir: Path, model_path=None, *, jobs: int | None = None, progress=
                              "observed_order", order, None, conv_wall,
                              note="slope of log(error) vs log(dt); informational"))
     figs = [figures.figure_open_loop(results["open_loop"].trajectories, out_dir),
-            figures.figure_closed_loop(results["closed_loop"].trajectories, out_dir),
-            figures.figure_convergence(points, orders, out_dir)]
+            figures.figure_closed_loop(results["closed_loop"].trajectories, out_dir)]
+    if points:
+        figs.append(figures.figure_convergence(points, orders, out_dir))
     params = results["open_loop"].params
     wall = time.perf_counter() - start
     md = _markdown(results, records, rows, points, orders, params, figs, planar, contact, wall, jobs)
     return ReportSection(SYSTEM, "Pendulum-driven ball robot (Ylikorpi et al.)", md, figs,
                          records, rows, wall)
+
+
+def _convergence_md(points, orders, fig: str) -> list[str]:
+    rk4 = {p.timestep: p for p in points if p.integrator == "RK4"}
+    follows = all(p.position_error_m <= 2 * p.coupling_violation_m for p in rk4.values())
+    return [
+        "### Convergence in the MuJoCo timestep (planar twin, open loop)",
+        "",
+        "| integrator | dt [s] | ball position error [m] | coupling violation [m] |",
+        "|---|---|---|---|",
+    ] + [f"| {pt.integrator} | {pt.timestep:g} | {pt.position_error_m:.3e} | "
+         f"{pt.coupling_violation_m:.3e} |" for pt in points] + [
+        "",
+        "Observed order (least-squares slope of log error against log dt): "
+        + ", ".join(f"{k} {v:.2f}" for k, v in orders.items()) + ". "
+        + ("The RK4 error stays within twice the rolling coupling's violation at every step, "
+           "and the violation scales as dt² when the coupling stiffness is scaled with the step "
+           "(sqrt(k) dt fixed): the device, not RK4's fourth-order error, sets the RK4 curve."
+           if follows else "The RK4 error is not explained by the coupling violation alone."),
+        "",
+        f"![convergence]({fig})",
+        "",
+    ]
 
 
 def _markdown(results, records, rows, points, orders, params, figs, planar, contact, wall, jobs) -> str:
@@ -167,6 +197,7 @@ def _markdown(results, records, rows, points, orders, params, figs, planar, cont
             if r.scenario == "open_loop" and r.metric == "ball_position_max_abs_m"
             and r.reference == "analytic_C"}
     disagree = [r for r in rows if r.verdict == "erratum"]
+    route = max((r.value for r in records if r.metric == "energy_max_rel_diff"), default=float("nan"))
     lines = [
         f"Source: `../shared/seeds/001_f42e332ae909afb8.txt`. MJCF: `{_rel(planar)}`"
         + (f", `{_rel(contact)}`" if contact else "") + ".",
@@ -218,27 +249,15 @@ def _markdown(results, records, rows, points, orders, params, figs, planar, cont
         "",
         f"![Fig. 3 reproduced]({figs[1]})",
         "",
-        "### Convergence in the MuJoCo timestep (planar twin, open loop)",
-        "",
-        "| integrator | dt [s] | ball position error [m] | coupling violation [m] |",
-        "|---|---|---|---|",
     ]
-    lines += [f"| {pt.integrator} | {pt.timestep:g} | {pt.position_error_m:.3e} | "
-              f"{pt.coupling_violation_m:.3e} |" for pt in points]
+    if points:
+        lines += _convergence_md(points, orders, figs[2])
     lines += [
-        "",
-        "Observed order: " + ", ".join(f"{k} {v:.2f}" for k, v in orders.items())
-        + ". implicitfast shows its first order. RK4's own error (fourth order) lies below "
-        "the rolling coupling's softness, whose violation scales as dt² when the coupling "
-        "stiffness is scaled with the step (sqrt(k) dt fixed): the RK4 curve follows the "
-        "violation curve, i.e. the device, not the integrator, sets the floor.",
-        "",
-        f"![convergence]({figs[2]})",
-        "",
         "### Errata: Appendix 1 against the derivation",
         "",
         f"All six formulations were derived by two routes (energies as printed, and energies "
-        f"written once in the observables and mapped); the routes agree to 1e-16. "
+        f"written once in the observables and mapped); the routes agree to {route:.1e} "
+        "(relative, at seeded random states). "
         f"{sum(r.verdict == 'agrees' for r in rows)} printed non-zero entries agree with the "
         f"derivation, {len(disagree)} disagree. The OCR repairs needed to read the print:",
         "",

@@ -86,7 +86,7 @@ def figure_closed_loop(traj: dict, out: Path) -> str:
     a.set_title("A) PI control of the ball velocity to -5 rad/s")
     a.legend(fontsize=8)
     b.set_ylabel("motor torque [N m]")
-    b.set_title("B) the excess reaction torque halves the predicted motor torque")
+    b.set_title("B) the excess reaction torque halves the predicted steady motor torque")
     for ax in (a, b):
         ax.set_xlabel("time [s]")
         ax.grid(alpha=0.3)

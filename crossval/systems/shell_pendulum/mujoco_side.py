@@ -114,7 +114,9 @@ class ShellPendulumSim:
             q0, d0 = lay.shell_angle_qpos, lay.shell_x_dof
             tb = _angle_about(data.qpos[q0:q0 + 4], self._axis_world)
             wb = data.qvel[d0 + 3:d0 + 6] @ self._axis_local
-        return {"ball_position": float(data.qpos[lay.shell_x_qpos]), "ball_angle": float(tb),
+        # displacement from the model's initial position, as on the analytic side (x0 = 0)
+        x = data.qpos[lay.shell_x_qpos] - self.model.qpos0[lay.shell_x_qpos]
+        return {"ball_position": float(x), "ball_angle": float(tb),
                 "pendulum_angle": float(tb + alpha), "motor_angle": float(alpha),
                 "ball_rate": float(wb), "pendulum_rate": float(wb + dalpha)}
 
@@ -131,7 +133,7 @@ class ShellPendulumSim:
         m, lay, R = self.model, self.layout, self.params.shell_radius
         data = mujoco.MjData(m)
         self.set_state(data, theta0, dtheta0, settle)
-        nsub = steps_per_period(law.period, m.opt.timestep, f"{self.path}: ")
+        nsub = steps_per_period(law.period, m.opt.timestep, self.path)
         n = int(round(t_final / law.period))
         names = ("ball_position", "ball_angle", "pendulum_angle", "motor_angle", "ball_rate",
                  "pendulum_rate")
@@ -139,15 +141,14 @@ class ShellPendulumSim:
         extra = {"coupling_violation": np.empty(n + 1), "penetration": np.empty(n + 1),
                  "lateral": np.empty(n + 1)}
         torque = np.empty(n)
-        x0 = float(m.qpos0[lay.shell_x_qpos])
 
         def record(i):
             o = self.observe(data)
             out[i] = [o[k] for k in names]
-            extra["coupling_violation"][i] = o["ball_position"] - (x0 - R * o["ball_angle"])
+            extra["coupling_violation"][i] = o["ball_position"] + R * o["ball_angle"]
             if lay.kind == "contact":
                 extra["penetration"][i] = R - data.qpos[lay.shell_x_qpos + 2]
-                extra["lateral"][i] = data.qpos[lay.shell_x_qpos + 1]
+                extra["lateral"][i] = data.qpos[lay.shell_x_qpos + 1] - m.qpos0[lay.shell_x_qpos + 1]
             else:
                 extra["penetration"][i] = 0.0
                 extra["lateral"][i] = 0.0
@@ -174,7 +175,7 @@ class ShellPendulumSim:
                 out[k + 1, 1] = tb
                 out[k + 1, 2] = tb + obs["motor_angle"]
                 obs["ball_angle"], obs["pendulum_angle"] = tb, tb + obs["motor_angle"]
-                extra["coupling_violation"][k + 1] = obs["ball_position"] - (x0 - R * tb)
+                extra["coupling_violation"][k + 1] = obs["ball_position"] + R * tb
         check_data(m, data, self.path)
         wall = time.perf_counter() - start
         outputs = {k: out[:, i] for i, k in enumerate(names)}

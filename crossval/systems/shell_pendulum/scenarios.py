@@ -66,11 +66,14 @@ SCENARIOS = {
 def tolerances(radius: float) -> dict[str, dict[str, tuple[float, str]]]:
     """Tolerance and reason for each metric, by comparison class.
 
-    Angles get the position figure divided by the shell radius (the same
-    figure measured on the shell surface).  The PI law turns an angle error
-    d_theta and a rate error d_omega into a torque error P d_omega + I d_theta;
-    with the rate error held to the angle tolerance per second, the torque
-    tolerance is (P + I) times the angle tolerance.
+    The ball angle gets the position figure divided by the shell radius (the
+    same figure measured on the shell surface, since x = -R theta_b).  The
+    pendulum angle is given the same angular figure: a budget we choose, not
+    a consequence (it is stricter than a position figure at the pendulum COM,
+    e < R, would be).  The motor torque gets the torque the PI law itself
+    makes from errors of that size: P times a rate error of one angle
+    tolerance per second plus I times an integrated rate error of one angle
+    tolerance, i.e. (P + I x 1 s) times the angle tolerance.
     """
     P, I = 0.1, 0.3
     out = {}
@@ -87,8 +90,9 @@ def tolerances(radius: float) -> dict[str, dict[str, tuple[float, str]]]:
             "ball_position_max_abs_m": (pos, why),
             "ball_position_rms_m": (pos, why),
             "ball_angle_max_abs_rad": (ang, "position figure / R"),
-            "pendulum_angle_max_abs_rad": (ang, "position figure / R"),
-            "motor_torque_max_abs_Nm": ((P + I) * ang, "(P + I) x angle tolerance"),
+            "pendulum_angle_max_abs_rad": (ang, "the ball's angular figure (a chosen budget)"),
+            "motor_torque_max_abs_Nm": ((P + I) * ang, "(P + I x 1 s) x angle tolerance: the "
+                                        "PI law's torque for errors of that size"),
         }
     return out
 
@@ -121,7 +125,7 @@ def compare(scenario: str, ref: Trajectory, cand: Trajectory, cls: str | None,
     """
     closed = scenario == "closed_loop"
     metrics = difference_metrics(ref, cand, closed)
-    wall = ref.wall_s + cand.wall_s
+    wall = cand.wall_s   # the candidate's own run; the reference's is counted in its own cases
     records = []
     if excess_bound:
         if closed:
