@@ -45,6 +45,12 @@
     integrated implicitly by the implicitfast integrator (unconditionally
     stable). Residual side-slip rate ~ (lateral torque)/kv, measured < 1e-6
     rad/s; the harness reports it. It is NOT a drive input.
+    Caveat of this device: the damper's torque lives in w_ux, and implicitfast's
+    implicit damping enters the velocity update but not the contact solve. A
+    release from rest with a lateral load (w_ux = 0, damper torque 0) therefore
+    under-estimates the floor friction for ~10 steps (contact slip 7.3e-4 m/s);
+    the harness starts every run with the damper preloaded at its steady rate
+    w_ux = -tau/kv (~6e-7 rad/s), which removes it (notes/sphericle.md).
   * Drive: the wheels' forward force u_f and turning torque u_tau act between
     shell and cart. Their net effect on the pair is a torque about the cart's
     axle (y) of -rho*u_f (the tangential wheel force u_f at the contact point

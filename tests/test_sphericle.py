@@ -68,19 +68,79 @@ BAD = [
      OutsideAnalyticModel, "damping"),
     ("zero radius", ('type="sphere" size="0.15"', 'type="sphere" size="0"'), ModelError, ""),
     ("negative cart mass", ('mass="2.0"', 'mass="-2.0"'), ModelError, ""),
+    ("zero cart inertia", ('diaginertia="0.0030 0.0049 0.0067"', 'diaginertia="0.0030 0 0.0067"'),
+     ModelError, "inertia"),
+    ("negative side-slip damping", ('biasprm="0 0 -1e6"', 'biasprm="0 0 1e6"'), ModelError, "kv"),
+    ("extra massive body", ('<geom name="cart_body"', '<body name="battery" pos="0 0 -0.1"><inertial pos="0 0 0" '
+                            'mass="0.5" diaginertia="1e-4 1e-4 1e-4"/></body>\n        <geom name="cart_body"'),
+     OutsideAnalyticModel, "battery"),
+    ("colliding cart geom", ('class="decor" type="box"', 'type="box" mass="0"'), OutsideAnalyticModel, "collide"),
+    ("no torsional friction", (('size="0.15" material="shell" condim="4"', 'size="0.15" material="shell" condim="3"'),
+                               ('material="grid" condim="4"', 'material="grid" condim="3"')),
+     OutsideAnalyticModel, "condim"),
+    ("floor lifted", ('<geom name="floor" type="plane"', '<geom name="floor" type="plane" pos="0 0 0.1"'),
+     OutsideAnalyticModel, "z = 0"),
+    ("explicit integrator", ('integrator="implicitfast"', 'integrator="RK4"'), ModelError, "implicit"),
+    ("contact disabled", ('gravity="0 0 -9.81"/>', 'gravity="0 0 -9.81"><flag contact="disable"/></option>'),
+     OutsideAnalyticModel, "contact"),
+    ("force-limited damper", ('biasprm="0 0 -1e6"/>', 'biasprm="0 0 -1e6" forcerange="-0.1 0.1"/>'),
+     OutsideAnalyticModel, "force-limited"),
+    ("ball joint limited", ('<joint name="cart_ball" type="ball" pos="0 0 0"/>',
+                            '<joint name="cart_ball" type="ball" pos="0 0 0" range="0 0.5"/>'),
+     OutsideAnalyticModel, "limits"),
+    ("filtered drive", ('<motor name="drive_turn"', '<general name="drive_turn" dyntype="filter" dynprm="0.1"'),
+     OutsideAnalyticModel, "plain motor"),
 ]
 
 
 @pytest.mark.parametrize("label,edit,exc,words", BAD, ids=[b[0] for b in BAD])
 def test_bad_mjcf_fails_loudly(tmp_path, label, edit, exc, words):
-    assert edit[0] in XML, f"test edit for {label} does not match the model text"
-    path = _write(tmp_path, XML.replace(edit[0], edit[1], 1))
+    text = XML
+    for old, new in (edit if isinstance(edit[0], tuple) else (edit,)):
+        assert old in text, f"test edit for {label} does not match the model text"
+        text = text.replace(old, new, 1)
+    path = _write(tmp_path, text)
     with pytest.raises(exc) as info:
         Params.from_path(path)
     msg = str(info.value)
     assert str(path) in msg and words in msg
     with pytest.raises(ModelError):            # the plugin refuses too
         S.run(path, "straight")
+
+
+def test_shell_not_resting_on_floor_refused(tmp_path):
+    """A shell that starts in the air has not settled at t = 0: refused, not compared."""
+    path = _write(tmp_path, XML.replace('<body name="shell" pos="0 0 0.15">', '<body name="shell" pos="0 0 0.6">'))
+    with pytest.raises(S.SimulationError, match="contacts|settled"):
+        S.run(path, "free_swing")
+
+
+def test_damper_preload_removes_release_transient(params):
+    """Released tilted from rest, the side-slip damper carries no torque in its first
+    steps and the contact slips (~7e-4 m/s); preloaded it does not (see
+    preload_side_slip_damper)."""
+    import copy
+    import mujoco
+    path, model, p = S._load(None)
+    data = mujoco.MjData(model)
+    for _ in range(int(round(S.SETTLE / model.opt.timestep))):
+        mujoco.mj_step(model, data)
+    data.qvel[:] = 0.0
+    data.qpos[7:11] = mat_to_quat(cart_rotation(*S.FREE_SWING_TILT))
+
+    def max_slip(d, n=100):
+        worst = 0.0
+        for _ in range(n):
+            mujoco.mj_step(model, d)
+            w = quat_to_mat(d.qpos[3:7]) @ d.qvel[3:6]
+            vc = d.qvel[:3] + np.cross(w, [0.0, 0.0, -(p.shell_radius - (p.shell_radius - d.qpos[2]) / 2)])
+            worst = max(worst, float(np.hypot(vc[0], vc[1])))
+        return worst
+    plain = max_slip(copy.copy(data))
+    w0 = S.preload_side_slip_damper(model, data, path)
+    pre = max_slip(copy.copy(data))
+    assert plain > 1e-4 and pre < 2e-6 and pre < plain / 300
+    assert 1e-7 < abs(w0) < 1e-5          # tau / kv with tau ~ 0.6 N m, kv = 1e6
 
 
 def test_missing_file(tmp_path):
@@ -282,7 +342,16 @@ AGREEMENT = [
 @pytest.mark.parametrize("scenario,metric,tol", AGREEMENT)
 def test_agreement_thresholds(section, scenario, metric, tol):
     c = _case(section, scenario, metric)
-    assert c.tolerance == pytest.approx(tol) and c.value <= tol
+    assert c.value <= c.tolerance <= 1.11 * tol
+
+
+@pytest.mark.parametrize("key", sorted(S.DEFAULT_MODEL_TOL))
+def test_computed_tolerances_match_former_constants(section, key):
+    """Step-doubling tolerances on the default model: within 11 % of the former fixed
+    1.5 c dt (the excess is the contact floor those constants left out), never above."""
+    c = _case(section, *key)
+    assert "step-doubling" in c.note
+    assert 0.5 * S.DEFAULT_MODEL_TOL[key] <= c.tolerance <= 1.11 * S.DEFAULT_MODEL_TOL[key]
 
 
 def test_convergence_first_order(section):
@@ -305,6 +374,11 @@ def test_constraint_violations_small(section):
     assert _case(section, "turning", "spin_rate_max_rad_s").value < 1e-7
     assert _case(section, "turning", "contact_slip_speed_max_m_s").value < 1e-6
     assert _case(section, "turning", "penetration_max_m").value < 2e-6
+    # free swing: without the damper preload the release slipped at 7.3e-4 m/s for ~3 ms
+    assert _case(section, "free_swing", "contact_slip_speed_max_m_s").value < 2e-5
+    assert _case(section, "free_swing", "start_side_slip_preload_rad_s").value > 1e-7
+    assert _case(section, "turning", "settle_residual_speed_max_m_s").value < 1e-6
+    assert _case(section, "turning", "settle_residual_rate_max_rad_s").value < 1e-6
 
 
 def test_kinematic_and_large_rotation(section):

@@ -135,6 +135,7 @@ class Params:
         g = positive(path, "gravity (-option gravity z)", -model.opt.gravity[2])
         if abs(model.opt.gravity[0]) > 0 or abs(model.opt.gravity[1]) > 0:
             raise OutsideAnalyticModel(path, "gravity must be vertical")
+        _check_mechanism(model, path, shell, cart, spheres[0])
         # --- damping must be absent (the analytic model is conservative) --------
         for j in range(model.nv):
             nonnegative(path, f"dof {j} damping", model.dof_damping[j])
@@ -147,7 +148,9 @@ class Params:
             a = ids[name]
             if (model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT or model.actuator_trnid[a, 0] != ball):
                 raise OutsideAnalyticModel(path, f"actuator '{name}' must act on joint 'cart_ball'")
-            if model.actuator_gaintype[a] != mujoco.mjtGain.mjGAIN_FIXED or model.actuator_biastype[a] != mujoco.mjtBias.mjBIAS_NONE:
+            if (model.actuator_gaintype[a] != mujoco.mjtGain.mjGAIN_FIXED
+                    or model.actuator_biastype[a] != mujoco.mjtBias.mjBIAS_NONE
+                    or model.actuator_dyntype[a] != mujoco.mjtDyn.mjDYN_NONE):
                 raise OutsideAnalyticModel(path, f"actuator '{name}' must be a plain motor")
             gear = model.actuator_gear[a, :3] * model.actuator_gainprm[a, 0]
             if abs(gear[0]) > 0:
@@ -164,6 +167,12 @@ class Params:
         if abs(model.actuator_gainprm[s, 0]) > 0 or np.any(np.abs(model.actuator_biasprm[s, :2]) > 0):
             raise ModelError(path, "no_side_slip must be a pure damper: gainprm 0, biasprm '0 0 -kv'")
         kv = positive(path, "no_side_slip damping kv (-biasprm[2])", -model.actuator_biasprm[s, 2])
+        if model.actuator_forcelimited[s]:
+            raise OutsideAnalyticModel(path, "no_side_slip must not be force-limited: a clamped damper lets "
+                                             "the cart slip sideways, which the analytic model forbids")
+        if model.opt.integrator not in (mujoco.mjtIntegrator.mjINT_IMPLICIT, mujoco.mjtIntegrator.mjINT_IMPLICITFAST):
+            raise ModelError(path, f"option integrator must be implicit or implicitfast: the no_side_slip damper "
+                                   f"(kv = {kv:g}) is only stable when integrated implicitly")
         # --- wheels (decoration, optional numbers for the wheel-torque mapping) -
         wheels = {}
         for name in ("wheel_left", "wheel_right"):
@@ -184,3 +193,60 @@ class Params:
     def from_path(cls, path: str | Path) -> "Params":
         from crossval.mjcf import load_model
         return cls.from_model(load_model(path), path)
+
+
+def _check_mechanism(model: mujoco.MjModel, path, shell: int, cart: int, sphere: int) -> None:
+    """Refuse MJCF edits that the analytic model would silently ignore.
+
+    The analytic model has exactly two bodies (shell, cart), two joints (the shell's
+    free joint, the cart's ball joint), the three actuators, gravity, and one
+    frictional contact of the shell sphere with the floor plane z = 0 that rolls
+    without slip or spin (condim >= 4, sliding and torsional friction > 0).
+    """
+    bad = OutsideAnalyticModel
+    if model.nbody != 3:
+        extra = [model.body(b).name or f"#{b}" for b in range(1, model.nbody) if b not in (shell, cart)]
+        raise bad(path, f"extra bodies {extra}: the analytic model has only 'shell' and 'cart' "
+                        "(their mass and inertia would be ignored)")
+    if model.njnt != 2:
+        raise bad(path, f"{model.njnt} joints; the analytic model has exactly the shell's free joint and "
+                        "the ball joint 'cart_ball'")
+    if model.nu != 3:
+        raise bad(path, f"{model.nu} actuators; exactly drive_forward, drive_turn and no_side_slip are modelled")
+    if model.neq or model.ntendon:
+        raise bad(path, "equality constraints and tendons are not in the analytic model")
+    ball = [j for j in range(model.njnt) if model.jnt_bodyid[j] == cart]
+    if ball and (model.jnt_limited[ball[0]] or model.jnt_stiffness[ball[0]] != 0):
+        raise bad(path, "joint 'cart_ball' must be free of limits and stiffness")
+    if np.any(model.dof_frictionloss != 0):
+        raise bad(path, "joint frictionloss is not in the analytic model")
+    off = [name for name, bit in (("contact", mujoco.mjtDisableBit.mjDSBL_CONTACT),
+                                  ("constraint", mujoco.mjtDisableBit.mjDSBL_CONSTRAINT),
+                                  ("gravity", mujoco.mjtDisableBit.mjDSBL_GRAVITY),
+                                  ("frictionloss", mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS),
+                                  ("actuation", mujoco.mjtDisableBit.mjDSBL_ACTUATION))
+           if model.opt.disableflags & bit]
+    if off:
+        raise bad(path, f"option flags disable {off}; the analytic model needs them all")
+    if model.opt.density != 0 or model.opt.viscosity != 0 or np.any(model.opt.wind != 0):
+        raise bad(path, "fluid forces (option density/viscosity/wind) are not in the analytic model")
+    colliding = [g for g in range(model.ngeom) if model.geom_contype[g] or model.geom_conaffinity[g]]
+    on_cart = [model.geom(g).name or f"#{g}" for g in colliding if model.geom_bodyid[g] == cart]
+    if on_cart:
+        raise bad(path, f"cart geoms {on_cart} collide; the cart touches the shell only through 'cart_ball' "
+                        "(set contype=0 conaffinity=0 on decoration)")
+    floors = [g for g in colliding if model.geom_bodyid[g] == 0 and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE]
+    if len(floors) != 1:
+        raise bad(path, f"{len(floors)} colliding floor planes in the worldbody; exactly one is modelled")
+    f = floors[0]
+    if abs(model.geom_pos[f, 2]) > 1e-12 or abs(abs(model.geom_quat[f, 0]) - 1) > 1e-12:
+        raise bad(path, "the floor plane must be horizontal at z = 0 (geom pos z = 0, no rotation)")
+    if not (model.geom_contype[sphere] & model.geom_conaffinity[f] or model.geom_contype[f] & model.geom_conaffinity[sphere]):
+        raise bad(path, "the shell sphere does not collide with the floor (contype/conaffinity)")
+    condim = max(model.geom_condim[sphere], model.geom_condim[f])     # MuJoCo's rule for equal priority
+    if model.geom_priority[sphere] != model.geom_priority[f]:
+        raise bad(path, "shell and floor geoms must have equal priority (contact mixing rule)")
+    fric = np.maximum(model.geom_friction[sphere], model.geom_friction[f])
+    if condim < 4 or fric[0] <= 0 or fric[1] <= 0:
+        raise bad(path, f"the shell-floor contact must roll without slip or spin: condim >= 4 with sliding and "
+                        f"torsional friction > 0 (got condim {condim}, friction {fric[:2]})")
