@@ -3,7 +3,10 @@
 Each file is one test per scenario of its system, with that system's
 thresholds.  A file the analytic model cannot represent is reported as
 outside the analytic model, with the reason, as a skip: it is neither a
-disagreement nor a pass.
+disagreement nor a pass.  A shipped file whose header declares it
+"OUTSIDE the analytic model" must be classified so (else the test fails),
+and a file that does not declare it must not be (a regression in the
+parameter reader cannot hide as a skip).
 """
 from __future__ import annotations
 
@@ -12,20 +15,28 @@ import pytest
 from crossval.errors import OutsideAnalyticModel
 from crossval.systems import get_system, recognise, run_quick
 
+from conftest import MODELS  # noqa: E402
+
 
 def test_variant_cross_validates(variant_file, scenario):
     system = get_system(recognise(variant_file))      # raises for an unrecognised file
+    declared_outside = "OUTSIDE the analytic model" in variant_file.read_text()
+    shipped = variant_file.parent.resolve() == (MODELS / "variants").resolve()
     try:
         records = run_quick(system, variant_file, scenario)
     except OutsideAnalyticModel as exc:
+        if shipped and not declared_outside:
+            pytest.fail(f"shipped variant unexpectedly outside the analytic model: {exc}")
+        if shipped:
+            return                                      # correctly classified, with its reason
         pytest.skip(f"outside the analytic model: {exc}")
+    assert not declared_outside, "declared outside the analytic model, but it was cross-validated"
     failed = [f"{r.candidate} vs {r.reference}: {r.metric} = {r.value:.3e} (tolerance {r.tolerance})"
               for r in records if not r.passed]
     assert records and not failed, "\n".join(failed)
 
 
 def test_outside_variant_is_recognised_and_named():
-    from conftest import MODELS
     path = MODELS / "variants" / "offset_pendulum.xml"
     system = get_system(recognise(path))
     with pytest.raises(OutsideAnalyticModel, match="straight below"):
@@ -33,7 +44,6 @@ def test_outside_variant_is_recognised_and_named():
 
 
 def test_unrecognised_file_names_what_is_missing(variant):
-    from conftest import MODELS
     bad = variant(MODELS / "shell_pendulum.xml", ('<body name="pendulum">', '<body name="bob">'))
     from crossval.errors import ModelError
     with pytest.raises(ModelError, match="closest is shell_pendulum, which needs body 'pendulum'"):
