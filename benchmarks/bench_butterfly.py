@@ -5,7 +5,8 @@
 Prints JSON: model-1 and model-2 right-hand-side evaluations per second, one
 RK4 period (2 steps) of each per second, MuJoCo steps per second of the bundled
 MJCF (with the ball rolling on the plates), the symbolic derivation time, and
-the wall time of the butterfly part of ``crossval report`` (target < 20 s).
+the wall time of the butterfly part of ``crossval report`` (target < 20 s) and of one
+quick-mode run per scenario of the shipped variant(s) (``run(..., quick=True)``, target <= 10 s).
 """
 from __future__ import annotations
 
@@ -61,6 +62,12 @@ def main() -> dict:
             t0 = time.perf_counter()
             butterfly.report(Path(tmp))
             out["report_wall_s"] = time.perf_counter() - t0
+        variants = sorted(butterfly.DEFAULT_MODEL.parent.glob("variants/butterfly_*.xml"))
+        for v in variants[:1]:
+            for s in butterfly.SCENARIOS:
+                t0 = time.perf_counter()
+                butterfly.run(v, s, quick=True)
+                out[f"quick_{v.stem}_{s}_wall_s"] = time.perf_counter() - t0
     print(json.dumps(out, indent=2))
     return out
 

@@ -39,23 +39,24 @@ def report_variants(out_dir: Path, folder: Path = VARIANTS, jobs: int = 1, progr
     results = run_tasks(_run, [str(f) for f in files], jobs,
                         (lambda t: progress(f"variant {Path(t).stem}")) if progress else None)
     lines = [f"Files in `models_xml/variants/`, each recognised by its required names and "
-             "cross-validated (formulation C and the MuJoCo twin, every scenario, the system's "
-             "thresholds).", "",
-             "| variant | system | what differs | open-loop ball position (MuJoCo − analytic) [m] | "
-             "closed-loop [m] | cases passed | verdict |", "|---|---|---|---|---|---|---|"]
+             "cross-validated with its system's quick check of every scenario and the system's "
+             "thresholds. *Tightest case* is the judged case closest to its tolerance.", "",
+             "| variant | system | what differs | cases passed | tightest case: value / tolerance "
+             "| verdict |", "|---|---|---|---|---|---|"]
     cases = []
     for f, (system, records, outside) in zip(files, results):
         cases += [replace(r, model=f"variants/{f.name}") for r in records]
         what = _first_comment_line(f)
         if outside:
-            lines.append(f"| {f.stem} | {system} | {what} | - | - | - | outside the analytic model: "
+            lines.append(f"| {f.stem} | {system} | {what} | - | - | outside the analytic model: "
                          f"{outside} |")
             continue
-        key = {r.scenario: r.value for r in records if r.metric == "ball_position_max_abs_m"
-               and r.reference == "analytic_C" and r.candidate.startswith("mujoco")}
+        judged = [r for r in records if r.tolerance and r.bound == "max"]
+        tight = max(judged, key=lambda r: r.value / r.tolerance, default=None)
+        tight_txt = (f"{tight.scenario} {tight.candidate} {tight.metric} = {tight.value:.2e} / "
+                     f"{tight.tolerance:.2e}" if tight else "-")
         ok = sum(r.passed for r in records)
-        lines.append(f"| {f.stem} | {system} | {what} | {key.get('open_loop', float('nan')):.2e} | "
-                     f"{key.get('closed_loop', float('nan')):.2e} | {ok}/{len(records)} | "
+        lines.append(f"| {f.stem} | {system} | {what} | {ok}/{len(records)} | {tight_txt} | "
                      f"{'pass' if ok == len(records) else '**FAIL**'} |")
     wall = time.perf_counter() - start
     lines += ["", f"Run time {wall:.1f} s with {jobs} process(es)."]

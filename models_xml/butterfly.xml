@@ -31,8 +31,11 @@
 
   Contact (study in notes/butterfly.md; every value chosen by measurement, not by default):
     * condim 3, elliptic cone, friction mu = 1. The two contact normals are tilted by
-      atan(d/rho) = 49 deg from the plane, so the pair of edges is a friction wedge that self-locks
-      for mu > d/rho = 1.15: with mu = 2 the ball sticks in the wedge and the agreement is lost
+      atan(d/rho) = 49 deg from the plane, so the pair of edges is a friction wedge (half-angle
+      41 deg): a ball pressed into it cannot be pushed back out by the normal forces against the
+      lateral friction for mu > tan 41 deg = rho/d = 0.87, so MuJoCo's soft contact then releases
+      its penetration only by friction creep (notes/butterfly.md). With mu = 2 the ball sticks in
+      the wedge and the agreement is lost
       (6.8e-4 m); mu = 0.5 leaves too little traction once the wedge's lateral friction takes its
       share (MuJoCo's ball slips ~0.2 s before the model's |T| = mu N). The rolling model needs
       |T|/N < 0.06 in the pulse scenario.

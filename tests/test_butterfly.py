@@ -1,6 +1,6 @@
 """Butterfly robot: geometry, derivation, models 1 and 2, MJCF, bad input, agreement thresholds.
 
-Run alone with ``.venv/bin/pytest tests/test_butterfly.py -q -p no:cacheprovider`` (about 30 s).
+Run alone with ``.venv/bin/pytest tests/test_butterfly.py -q -p no:cacheprovider`` (about 16-25 s).
 """
 from __future__ import annotations
 
@@ -260,14 +260,81 @@ def test_late_scenarios_position_and_angle(results, scenario):
     assert res["t_window"] < res["t_N0"]
 
 
-@pytest.mark.parametrize("scenario", ["pd_turn", "contact_loss"])
-def test_known_limitation_normal_force_near_friction_limit(results, scenario):
-    """NOT the 1 % aim: crease bounces of the polyline put the filtered force 2-3 % off once the
-    traction grows (notes/butterfly.md). This guards the documented state against regressions."""
+@pytest.mark.parametrize("scenario", B.SCENARIOS)
+def test_normal_force_within_one_percent(results, scenario):
+    """The issue's 1 % aim, in every scenario, with the low-pass of FORCE_BOX/FORCE_PASSES.
+
+    The former single 10 ms box stays reported (informational): in the late scenarios it is
+    2-3 % off because it samples MuJoCo's crease/vertex velocity jitter (notes/butterfly.md)."""
     r = _records(results, scenario)
     c = r[("model1", "mujoco", "normal_force_max_rel_ratio")]
-    assert c.value < 0.04
-    assert r[("model1", "mujoco", "contact_gap_samples_count")].value > 0
+    assert c.passed and c.value < B.TOL_FORCE_REL
+    box = r[("model1", "mujoco", "normal_force_box10ms_max_rel_ratio")].value
+    hops = r[("model1", "mujoco", "hop_regime_samples_count")].value
+    if scenario == "pulse":
+        assert hops == 0 and c.value < 1e-3
+    else:
+        assert box > 0.015                             # the old protocol's 2-3 % is still visible
+        assert 0 < hops < 40                           # the hop regime is the last tens of ms
+        res = results[scenario]
+        w = res["T"] <= res["t_window"] + 1e-12
+        v = res["outline"].centre_path_speed(res["X1"][:, 1]) * res["X1"][:, 3]
+        ratio = res["params"].ball_mass * v**2 / res["params"].vertex_arc_radius / res["o1"]["normal_force"]
+        first = np.flatnonzero(w & (ratio >= 1))[0]
+        assert np.all(ratio[first:np.flatnonzero(w)[-1] + 1] >= 1)   # once hopping, it stays
+        assert r[("model1", "mujoco", "contact_gap_samples_count")].value > 0
+
+
+def test_force_lowpass_response():
+    """The shared low-pass: unity at DC, passes the slow force dynamics, rejects the piece-crossing
+    band (250-640 Hz) two orders of magnitude better than the former 11-sample box."""
+    t = np.arange(0, 0.4, 1e-3)
+    mid = slice(20, -20)
+
+    def gain(f):
+        x = np.cos(2 * np.pi * f * t)
+        return np.abs(B._lowpass(x)[mid]).max()
+
+    assert np.allclose(B._lowpass(np.full(t.size, 0.7))[mid], 0.7, rtol=1e-14, atol=0)
+    assert gain(2.0) > 0.99                                  # the scenarios' force changes: < 10 Hz
+    assert 0.68 < gain(46.0) < 0.73                          # -3 dB at 46 Hz (the old box: 40 Hz)
+    for f in (250.0, 333.3, 500.0):
+        assert gain(f) < 0.01
+    box = np.abs(B._moving_average(np.cos(2 * np.pi * 500.0 * t), 11)[mid]).max()
+    assert box > 0.09                                        # 1/11 at the Nyquist frequency
+
+
+def test_vertex_arc_radius_from_the_chain(params):
+    """rho' = rho (1 + r_e/R) equals the in-plane distance of a ball touching a capsule end."""
+    from analytic.butterfly.mjcf_geometry import capsule_axes
+    _, _, w = capsule_axes(load_model(XML), params)
+    R, re = params.ball_radius, params.edge_radius
+    assert params.vertex_arc_radius == pytest.approx(np.sqrt((R + re) ** 2 - w * w), rel=1e-12)
+    assert params.vertex_arc_radius == pytest.approx(RHO * (1 + 5e-4 / 0.01655), rel=1e-9)
+
+
+def test_quick_mode_is_a_subset_with_the_same_values(results):
+    """run(quick=True): model 1 and MuJoCo only; the shared records carry the same numbers."""
+    quick = {(c.reference, c.candidate, c.metric): c for c in B.run(None, "contact_loss", quick=True)}
+    full = _records(results, "contact_loss")
+    assert {k for k in quick if "liftoff" not in k[2]} < set(full)
+    assert not any("model2" in (k[0], k[1]) for k in quick)
+    assert all(c.passed for c in quick.values())
+    for k in ("ball_position_max_abs_m", "normal_force_max_rel_ratio", "ball_spin_rms_rad_s"):
+        assert quick[("model1", "mujoco", k)].value == pytest.approx(full[("model1", "mujoco", k)].value,
+                                                                     rel=1e-9)
+    # the lift-off bracket from model 1's forces instead of model 2's multipliers
+    assert quick[("model1", "mujoco", "liftoff_time_difference_s")].value == pytest.approx(
+        full[("model2", "mujoco", "liftoff_time_difference_s")].value, abs=1e-9)
+
+
+def test_generator_reproduces_the_shipped_files():
+    from analytic.butterfly import build_mjcf
+    assert build_mjcf.render() == XML.read_text()
+    for stem, kw in build_mjcf.VARIANTS.items():
+        text = (build_mjcf.VARIANT_DIR / f"{stem}.xml").read_text()
+        assert text == build_mjcf.render(**kw)
+        assert "VARIANT:" in text.splitlines()[1]
 
 
 def test_contact_loss_times(results):

@@ -18,7 +18,9 @@ ripple of the polyline axis)::
         |    \\ R    .
         |     *  contact point = the physical plate corner (y = d, in-plane on the outline)
 
-Usage: ``python -m analytic.butterfly.build_mjcf [out.xml]`` rewrites the XML.
+Usage: ``python -m analytic.butterfly.build_mjcf [out.xml]`` rewrites the XML;
+``python -m analytic.butterfly.build_mjcf --variants`` writes the shipped variant(s)
+``models_xml/variants/butterfly_*.xml`` (see :data:`VARIANTS`).
 """
 from __future__ import annotations
 
@@ -30,6 +32,7 @@ import numpy as np
 from .geometry import Outline
 
 XML_PATH = Path(__file__).resolve().parents[2] / "models_xml" / "butterfly.xml"
+VARIANT_DIR = XML_PATH.parent / "variants"
 
 # Literature values (see the header comment written into the XML).
 OUTLINE_A, OUTLINE_B = 0.1095, 0.0405          # thesis eq. 4.2, m
@@ -83,8 +86,11 @@ def edge_vertices(betas: np.ndarray, side: float) -> np.ndarray:
 def render(h_fine: float = 2e-3, h_coarse: float = 4e-3, timestep: float = 1e-4,
            timeconst: float = 0.0002, impratio: float = 0.5, noslip: int = 0,
            solimp: str = "0.99 0.999 0.0001", cone: str = "elliptic", dampratio: float = 1.0,
-           friction: float = 1.0, solref_direct: str | None = None) -> str:
-    """The MJCF text; the defaults are the bundled model, the keywords serve the contact study."""
+           friction: float = 1.0, solref_direct: str | None = None, ball_mass: float = BALL_MASS,
+           ball_inertia: float = BALL_INERTIA, frame_inertia: float = FRAME_INERTIA,
+           variant: str = "") -> str:
+    """The MJCF text; the defaults are the bundled model, the keywords serve the contact study
+    and the variants (``variant``: the header's "VARIANT:" line saying what differs)."""
     rho = np.sqrt(BALL_RADIUS**2 - HALF_DISTANCE**2)
     outline = Outline(OUTLINE_A, OUTLINE_B, rho)
     z0 = OUTLINE_A - OUTLINE_B + rho            # ball centre in the upper dip, frame level
@@ -98,7 +104,11 @@ def render(h_fine: float = 2e-3, h_coarse: float = 4e-3, timestep: float = 1e-4,
             p, q = v[i], v[i + 1]
             pieces.append(f'      <geom class="edge" name="{name}_edge_{i}" fromto="'
                           + " ".join(f"{x:.12g}" for x in (*p, *q)) + '"/>')
-    header = f"""<!--
+    vline = f"\n  VARIANT: {variant}\n" if variant else ""
+    thin_shell = abs(ball_inertia - 2 / 3 * ball_mass * BALL_RADIUS**2) < 1e-3 * ball_inertia
+    shell = "thin shell, 2/3 m R^2" if thin_shell else "see VARIANT above"
+    bi = f"{ball_inertia:.6g}"
+    header = f"""<!--{vline}
   Butterfly robot: a ball rolling on the outer edges of two parallel 8-shaped plates turned
   about their centre by a motor. MuJoCo twin for analytic/butterfly (crossval system "butterfly").
 
@@ -106,10 +116,10 @@ def render(h_fine: float = 2e-3, h_coarse: float = 4e-3, timestep: float = 1e-4,
     * Outline delta(beta) = {OUTLINE_A} - {OUTLINE_B} cos(2 beta) m: Murad (2018), "Alternate
       representation of butterfly robot", NTNU MSc thesis, eq. 4.2 (custom numeric
       butterfly_outline, read by analytic/butterfly/params.py).
-    * Ball mass {BALL_MASS} kg, ball radius R = {BALL_RADIUS} m, half-distance between the two plates'
+    * Ball mass {ball_mass:g} kg, ball radius R = {BALL_RADIUS} m, half-distance between the two plates'
       contact lines d = {HALF_DISTANCE} m (custom numeric butterfly_contact_half_distance), ball
-      inertia {BALL_INERTIA} kg m^2 (thin shell, 2/3 m R^2), frame inertia about the motor axis
-      {FRAME_INERTIA} kg m^2, g = 9.81 m/s^2: Surov, Shiriaev, Freidovich, Gusev, Paramonov (2015),
+      inertia {ball_inertia:.6g} kg m^2 ({shell}), frame inertia about the motor axis
+      {frame_inertia:g} kg m^2, g = 9.81 m/s^2: Surov, Shiriaev, Freidovich, Gusev, Paramonov (2015),
       "Case study in non-prehensile manipulation: ... the 'Butterfly' robot", as used in the
       public MATLAB code of later NTNU theses.
     * Effective rolling radius rho = sqrt(R^2 - d^2) = {rho:.9f} m (derived, not stored).
@@ -131,8 +141,11 @@ def render(h_fine: float = 2e-3, h_coarse: float = 4e-3, timestep: float = 1e-4,
 
   Contact (study in notes/butterfly.md; every value chosen by measurement, not by default):
     * condim 3, elliptic cone, friction mu = {friction:g}. The two contact normals are tilted by
-      atan(d/rho) = 49 deg from the plane, so the pair of edges is a friction wedge that self-locks
-      for mu > d/rho = 1.15: with mu = 2 the ball sticks in the wedge and the agreement is lost
+      atan(d/rho) = 49 deg from the plane, so the pair of edges is a friction wedge (half-angle
+      41 deg): a ball pressed into it cannot be pushed back out by the normal forces against the
+      lateral friction for mu > tan 41 deg = rho/d = 0.87, so MuJoCo's soft contact then releases
+      its penetration only by friction creep (notes/butterfly.md). With mu = 2 the ball sticks in
+      the wedge and the agreement is lost
       (6.8e-4 m); mu = 0.5 leaves too little traction once the wedge's lateral friction takes its
       share (MuJoCo's ball slips ~0.2 s before the model's |T| = mu N). The rolling model needs
       |T|/N < 0.06 in the pulse scenario.
@@ -172,14 +185,14 @@ def render(h_fine: float = 2e-3, h_coarse: float = 4e-3, timestep: float = 1e-4,
     <light name="top" pos="0 -0.6 0.6" dir="0 1 -1"/>
     <body name="frame">
       <joint name="frame_hinge" type="hinge" axis="0 1 0" damping="0"/>
-      <inertial pos="0 0 0" mass="0.5" diaginertia="{FRAME_INERTIA} {FRAME_INERTIA} {FRAME_INERTIA}"/>
+      <inertial pos="0 0 0" mass="0.5" diaginertia="{frame_inertia:g} {frame_inertia:g} {frame_inertia:g}"/>
       <geom name="hub" type="cylinder" size="0.01 0.02" zaxis="0 1 0" contype="0" conaffinity="0"
             rgba="0.3 0.3 0.3 1"/>
 {chr(10).join(pieces)}
     </body>
     <body name="ball" pos="0 0 {z0:.12g}">
       <freejoint name="ball_free"/>
-      <inertial pos="0 0 0" mass="{BALL_MASS}" diaginertia="{BALL_INERTIA} {BALL_INERTIA} {BALL_INERTIA}"/>
+      <inertial pos="0 0 0" mass="{ball_mass:g}" diaginertia="{bi} {bi} {bi}"/>
       <geom name="ball_geom" type="sphere" size="{BALL_RADIUS}" contype="1" conaffinity="2" condim="3"
             friction="{friction:g} 0 0" solref="{solref}" solimp="{solimp}" rgba="0.8 0.2 0.2 1"/>
     </body>
@@ -192,8 +205,26 @@ def render(h_fine: float = 2e-3, h_coarse: float = 4e-3, timestep: float = 1e-4,
 """
 
 
+#: Shipped variants: file stem -> render() keywords (the "variant" text goes into the header).
+VARIANTS = {
+    "butterfly_friction_0p8": dict(
+        friction=0.8,
+        variant="edge/ball friction mu = 0.8 instead of 1.0, everything else as models_xml/butterfly.xml\n"
+                "  (below the wedge's jam limit rho/d = 0.87; the two inclined contacts carry an in-plane\n"
+                "  traction up to mu R/rho = 1.22 times the in-plane normal force; the comparison windows,\n"
+                "  which keep |T| < mu N/2, end earlier: pd_turn 0.990 s, contact_loss 0.498 s instead of\n"
+                "  1.008 s and 0.515 s)"),
+}
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "--variants":
+        for stem, kw in VARIANTS.items():
+            out = VARIANT_DIR / f"{stem}.xml"
+            out.write_text(render(**kw))
+            print(f"wrote {out}")
+        return
     path = Path(argv[0]) if argv else XML_PATH
     text = render()
     path.write_text(text)

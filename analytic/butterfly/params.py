@@ -76,6 +76,18 @@ class Params:
         """Effective rolling radius sqrt(R^2 - d^2), m."""
         return float(np.sqrt(self.ball_radius**2 - self.half_distance**2))
 
+    @property
+    def vertex_arc_radius(self) -> float:
+        """In-plane radius rho' = rho (1 + r_e / R) of the ball-centre arcs at the capsule-chain vertices, m.
+
+        On a convex stretch the ball crosses each vertex on a sphere of radius R + r_e about
+        the shared capsule end (at y = +-d (1 + r_e/R)): in the mid-plane an arc of radius
+        sqrt((R + r_e)^2 - d^2 (1 + r_e/R)^2) = rho (1 + r_e/R). The ball can follow it only
+        while the in-plane normal force exceeds the arc's centripetal demand m v^2 / rho'
+        (v the speed along the centre path); faster, it hops from chord to chord.
+        """
+        return self.rho * (1.0 + self.edge_radius / self.ball_radius)
+
     @cached_property
     def outline(self) -> Outline:
         """The exact outline and ball-centre path for these parameters (built once)."""

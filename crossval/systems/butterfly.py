@@ -16,6 +16,17 @@ sustained (5 ms) loss of contact or slip above 1e-4 m/s. Nothing is judged past 
 first violation; the model's own validity end (N > 0.1 m g, |T| < mu N), N = 0 and
 MuJoCo's lift-off are reported as times. Figures draw the rolling models only up to
 N = 0.
+
+Normal force (judged record ``normal_force_max_rel_ratio``): both sides' 1 ms impulse means
+through the same low-pass (four passes of a centred 5 ms moving average), compared where
+N > m g / 2 and the ball can follow the capsule chain's vertex arcs (N > m v^2 / rho',
+:attr:`~analytic.butterfly.params.Params.vertex_arc_radius`); the samples beyond that
+(vertex-hop regime) are reported separately, unjudged. Reasons and measurements:
+notes/butterfly.md, "normal force".
+
+``quick=True`` (variants and sweeps) runs model 1 and MuJoCo only: the window and the
+contact-loss times come from model 1's forces (model 2 equals them to 4e-8 N, tested in
+full mode), and the records that need model 2 or the outline-rule integration are left out.
 """
 from __future__ import annotations
 
@@ -40,9 +51,16 @@ REQUIRED_NAMES = {"body": ("frame", "ball"), "actuator": ("frame_motor",)}
 
 PERIOD = 1e-3          # control period, s (10 MuJoCo steps of 1e-4 s)
 SUBSTEPS = 2           # RK4 steps per period (h = 0.5 ms; h-halving changes < 1e-10 m)
-FORCE_WINDOW = 11      # samples (10 ms) of the centred moving average applied to both sides'
-                       # normal force: the polyline delivers the centripetal force in spikes
-                       # at the creases of the concave dips (measured, notes/butterfly.md)
+FORCE_BOX = 5          # samples (5 ms) of the centred moving average, applied FORCE_PASSES times
+FORCE_PASSES = 4       # to both sides' 1 ms impulse means (a near-Gaussian low-pass, 17 ms support).
+                       # Why not one box (the former 11 samples): it telescopes to
+                       # m [v(t + 5.5 ms) - v(t - 5.5 ms)] / 11 ms + m g, two instantaneous samples of
+                       # MuJoCo's ball velocity, which carries the polyline's vertex/crease jitter
+                       # (piece crossings at 270-640 Hz; 97 % of the force-difference power is
+                       # above 150 Hz, its mean is 2e-5 of N). The box passes that band at up to
+                       # 18 %; this filter at <= 0.94 %, with a wider passband (-3 dB at 46 Hz
+                       # against 40 Hz), so it does not smooth the dynamics more. Measured in
+                       # notes/butterfly.md.
 SLIP_LIMIT = 1e-4      # m/s: MuJoCo "still rolling" threshold (creep while rolling is < 3e-5)
 
 # ---- tolerances (each with its reason; see notes/butterfly.md for the measurements) --------
@@ -111,13 +129,22 @@ def _moving_average(x, n):
     return y
 
 
+def _lowpass(x):
+    """The normal-force filter applied identically to both sides (see FORCE_BOX); NaN at the ends."""
+    y = np.asarray(x, float)
+    for _ in range(FORCE_PASSES):
+        y = _moving_average(y, FORCE_BOX)
+    return y
+
+
 def _first(mask, t):
     i = np.flatnonzero(mask)
     return float(t[i[0]]) if i.size else float("inf")
 
 
-def simulate(name: str, model_path=None) -> dict:
-    """Run one scenario on all three sides; returns a dict of trajectories and derived series."""
+def simulate(name: str, model_path=None, quick: bool = False) -> dict:
+    """Run one scenario on all three sides (``quick``: model 1 and MuJoCo only); returns a dict
+    of trajectories and derived series."""
     spec = SPECS[name]
     path = Path(model_path) if model_path is not None else DEFAULT_MODEL
     t0 = time.perf_counter()
@@ -139,7 +166,7 @@ def simulate(name: str, model_path=None) -> dict:
     o1["mean_normal_force"] = N_mean
 
     wrong = None
-    if name == "pulse":
+    if name == "pulse" and not quick:
         # the other public rolling term (outline arc length), integrated the same way
         Tw, Xw, Uw = rk4_zoh(reduced.make_rhs(p, "outline"), [0.0, 0.0, 0.0, 0.0], spec.t_end, PERIOD,
                              SUBSTEPS, **inp)
@@ -147,14 +174,19 @@ def simulate(name: str, model_path=None) -> dict:
     wall1 = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    f2 = excess.make_rhs(p)
-    T2, X2, U2 = rk4_zoh(f2, excess.consistent_state(p, 0.0, 0.0, 0.0, 0.0), spec.t_end, PERIOD,
-                         SUBSTEPS, **({"signal": inp["signal"]} if "signal" in inp else
-                                      {"feedback": lambda t, x: inp["feedback"](t, x[[0, 4, 5, 9]])}))
-    f2f = excess.make_rhs(p, with_forces=True)
-    u2p = np.concatenate([[U2[0]], U2[:-1]])
-    NT2 = np.array([excess.contact_forces(p, x, f2f(t, x, u)[1]) for t, x, u in zip(T2, X2, u2p)])
-    drift = np.array([excess.constraint_residual(p, x) for x in X2])
+    if quick:
+        # model 1's forces stand in for model 2's multipliers (equal to 4e-8 N, full mode)
+        X2, drift = None, None
+        NT2 = np.column_stack([o1["normal_force"], o1["tangential_force"]])
+    else:
+        f2 = excess.make_rhs(p)
+        T2, X2, U2 = rk4_zoh(f2, excess.consistent_state(p, 0.0, 0.0, 0.0, 0.0), spec.t_end, PERIOD,
+                             SUBSTEPS, **({"signal": inp["signal"]} if "signal" in inp else
+                                          {"feedback": lambda t, x: inp["feedback"](t, x[[0, 4, 5, 9]])}))
+        f2f = excess.make_rhs(p, with_forces=True)
+        u2p = np.concatenate([[U2[0]], U2[:-1]])
+        NT2 = np.array([excess.contact_forces(p, x, f2f(t, x, u)[1]) for t, x, u in zip(T2, X2, u2p)])
+        drift = np.array([excess.constraint_residual(p, x) for x in X2])
     wall2 = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -179,10 +211,11 @@ def simulate(name: str, model_path=None) -> dict:
     t_window = min(t_margin, t_mj_end, spec.t_aim)
     cut = lambda d: {k: v[:n] for k, v in d.items()}  # noqa: E731
     return dict(
-        spec=spec, params=p, outline=o, mg=mg, mj=mj,
+        spec=spec, params=p, outline=o, mg=mg, mj=mj, quick=quick,
         T=T1[:n], X1=X1[:n], U=U1[:n], o1=cut(o1), om=cut(om),
         wrong_xz=None if wrong is None else wrong[:n],
-        X2=X2[:n], N2=N2[:n], T2=Tt2[:n], drift=drift[:n],
+        X2=None if X2 is None else X2[:n], N2=N2[:n], T2=Tt2[:n],
+        drift=None if drift is None else drift[:n],
         t_model_end=t_model_end, t_mj_end=t_mj_end, t_window=t_window, t_margin=t_margin,
         t_N0=_first(N2[:n] <= 0.0, T1[:n]),
         t_slip_model=_first(np.abs(Tt2[:n]) >= p.friction * N2[:n], T1[:n]),
@@ -204,6 +237,18 @@ def _sustained(mask, t, hold=5):
 def _liftoff(n_contacts, t, hold=5):
     """First time after which MuJoCo has no ball contact for ``hold`` consecutive samples (5 ms)."""
     return _sustained(n_contacts == 0, t, hold)
+
+
+def _hop_mask(r: dict) -> np.ndarray:
+    """Samples of the vertex-hop regime (model 1's speed and force: the same on both sides' input).
+
+    The ball cannot follow the capsule chain's vertex arcs (in-plane radius rho') once their
+    centripetal demand m v^2 / rho' exceeds the normal force; MuJoCo's contact force then drops
+    to zero at every vertex of a convex lobe, so it is not "well away from zero" on the twin's side.
+    """
+    p, X1 = r["params"], r["X1"]
+    v = r["outline"].centre_path_speed(X1[:, 1]) * X1[:, 3]
+    return p.ball_mass * v**2 / p.vertex_arc_radius >= r["o1"]["normal_force"]
 
 
 def _metrics(r: dict) -> list[CaseRecord]:
@@ -232,13 +277,31 @@ def _metrics(r: dict) -> list[CaseRecord]:
         note=win_note)
     rec("model1", "mujoco", "ball_spin_max_abs_rad_s", np.abs(dspin).max(), None,
         note="max: single samples at crease bounces; " + win_note)
-    Nm = _moving_average(om["mean_normal_force"], FORCE_WINDOW)
-    N1 = _moving_average(o1["mean_normal_force"], FORCE_WINDOW)
+    Nm = _lowpass(om["mean_normal_force"])
+    N1 = _lowpass(o1["mean_normal_force"])
     far = w & (o1["normal_force"] > 0.5 * r["mg"]) & np.isfinite(Nm)
     far[0] = False
-    rel = np.abs(Nm - N1)[far] / N1[far]
-    rec("model1", "mujoco", "normal_force_max_rel_ratio", rel.max() if rel.size else np.nan, TOL_FORCE_REL,
-        note=f"period means, then {FORCE_WINDOW} ms moving average on both sides, where N > 0.5 m g; " + win_note)
+    hop = _hop_mask(r)
+    judged = far & ~hop
+    rel_all = np.full(len(T), np.nan)
+    rel_all[far] = np.abs(Nm - N1)[far] / N1[far]
+    filt = f"period means through the same low-pass on both sides ({FORCE_PASSES} x {FORCE_BOX} ms moving average)"
+    rec("model1", "mujoco", "normal_force_max_rel_ratio", np.nanmax(rel_all[judged]) if judged.any() else np.nan,
+        TOL_FORCE_REL, note=f"{filt}, where N > 0.5 m g and N > m v^2/rho' (no vertex hops); " + win_note)
+    rec("model1", "mujoco", "normal_force_hop_regime_max_rel_ratio",
+        np.nanmax(rel_all[far & hop]) if (far & hop).any() else 0.0, None,
+        note=f"same, over the {int(np.sum(far & hop))} window samples with N <= m v^2/rho' "
+             f"(rho' = {p.vertex_arc_radius * 1e3:.3f} mm): the ball hops over the vertices")
+    t_hop = _first(hop & w, T)
+    rec("model1", "mujoco", "hop_regime_samples_count", int(np.sum(hop & w)), None,
+        note="window samples with m v^2/rho' >= N" + (f", from {t_hop:.3f} s" if np.isfinite(t_hop) else ""))
+    box = lambda x: _moving_average(x, 11)  # noqa: E731
+    Nb, N1b = box(om["mean_normal_force"]), box(o1["mean_normal_force"])
+    ok = w & (o1["normal_force"] > 0.5 * r["mg"]) & np.isfinite(Nb)
+    ok[0] = False
+    rec("model1", "mujoco", "normal_force_box10ms_max_rel_ratio",
+        (np.abs(Nb - N1b)[ok] / N1b[ok]).max() if ok.any() else np.nan, None,
+        note="the former protocol (one 11-sample box, whole window): passes MuJoCo's velocity jitter")
     mean = np.abs(om["mean_normal_force"] - o1["mean_normal_force"])[far] / o1["normal_force"][far]
     rec("model1", "mujoco", "normal_force_period_mean_max_rel_ratio", mean.max() if mean.size else np.nan, None,
         note="1 ms impulse means, unfiltered: crease impacts of the polyline")
@@ -251,11 +314,13 @@ def _metrics(r: dict) -> list[CaseRecord]:
     # model 1 vs model 2 (before contact loss only)
     wm = T <= min(r["t_model_end"], spec.t_end)
     X2 = r["X2"]
-    rec("model1", "model2", "ball_position_max_abs_m",
-        np.linalg.norm(X2[:, 1:3] - o1["ball_xz"], axis=1)[wm].max(), TOL_MODELS_M)
-    rec("model1", "model2", "normal_force_max_abs_N", np.abs(r["N2"] - o1["normal_force"])[wm].max(), TOL_MODELS_N)
-    rec("model2", "model2", "constraint_drift_max_abs_m", np.abs(r["drift"][wm, :2]).max(), TOL_MODELS_M,
-        note="Baumgarte alpha = 200 1/s")
+    if X2 is not None:
+        rec("model1", "model2", "ball_position_max_abs_m",
+            np.linalg.norm(X2[:, 1:3] - o1["ball_xz"], axis=1)[wm].max(), TOL_MODELS_M)
+        rec("model1", "model2", "normal_force_max_abs_N", np.abs(r["N2"] - o1["normal_force"])[wm].max(),
+            TOL_MODELS_N)
+        rec("model2", "model2", "constraint_drift_max_abs_m", np.abs(r["drift"][wm, :2]).max(), TOL_MODELS_M,
+            note="Baumgarte alpha = 200 1/s")
     rec("model1", "mujoco", "slip_velocity_max_abs_m_s", np.abs(om["slip"])[w].max(), None,
         note="MuJoCo soft-friction creep at the contact, along the outline")
     rec("model1", "mujoco", "creep_distance_m", float(np.sum(np.abs(om["slip"][w])) * PERIOD), None,
@@ -278,36 +343,46 @@ def _metrics(r: dict) -> list[CaseRecord]:
     rec("model1", "mujoco", "window_end_s", r["t_window"], None,
         note=f"model valid until {r['t_model_end']:.3f} s, MuJoCo rolling until {r['t_mj_end']:.3f} s")
     if S == "contact_loss":
+        # quick mode: model 1's N and T (equal to model 2's multipliers to 4e-8 N), labelled model1
+        ref = "model1" if r.get("quick") else "model2"
         lo, hi = r["t_slip_model"] - LIFTOFF_MARGIN_S, r["t_N0"] + LIFTOFF_MARGIN_S
-        rec("model2", "mujoco", "liftoff_after_slip_onset_s", r["t_liftoff_mj"] - lo, 0.0, bound="min",
-            note=f"MuJoCo lift-off {r['t_liftoff_mj']:.3f} s, model 2 slip onset {r['t_slip_model']:.3f} s")
-        rec("model2", "mujoco", "liftoff_before_normal_zero_s", hi - r["t_liftoff_mj"], 0.0, bound="min",
-            note=f"model 2 N = 0 at {r['t_N0']:.3f} s")
-        rec("model2", "mujoco", "liftoff_time_difference_s", abs(r["t_liftoff_mj"] - r["t_N0"]), None)
+        rec(ref, "mujoco", "liftoff_after_slip_onset_s", r["t_liftoff_mj"] - lo, 0.0, bound="min",
+            note=f"MuJoCo lift-off {r['t_liftoff_mj']:.3f} s, {ref} slip onset {r['t_slip_model']:.3f} s")
+        rec(ref, "mujoco", "liftoff_before_normal_zero_s", hi - r["t_liftoff_mj"], 0.0, bound="min",
+            note=f"{ref} N = 0 at {r['t_N0']:.3f} s")
+        rec(ref, "mujoco", "liftoff_time_difference_s", abs(r["t_liftoff_mj"] - r["t_N0"]), None)
     return recs
 
 
 def _simulate_task(task):
-    name, path = task
-    return simulate(name, path)
+    name, path, quick = task
+    return simulate(name, path, quick)
 
 
-def simulate_all(names, model_path=None, jobs: int = 1, progress=None) -> dict:
+def simulate_all(names, model_path=None, jobs: int = 1, progress=None, quick: bool = False) -> dict:
     """``{name: simulate(name)}``, scenarios spread over ``jobs`` forked processes."""
     path = str(model_path) if model_path is not None else None
-    reduced.compiled("centre"), reduced.compiled("outline"), excess.compiled()   # derive before forking
+    reduced.compiled("centre")                      # derive before forking
+    if not quick:
+        reduced.compiled("outline"), excess.compiled()
     done = (lambda t: progress(f"butterfly: {t[0]}")) if progress else None
-    res = run_tasks(_simulate_task, [(s, path) for s in names], jobs=jobs, on_done=done)
+    res = run_tasks(_simulate_task, [(s, path, quick) for s in names], jobs=jobs, on_done=done)
     return dict(zip(names, res))
 
 
-def run(model_path=None, scenario=None, *, jobs: int = 1, progress=None) -> list[CaseRecord]:
-    """Judged records of one scenario (or all) on the given MJCF (default: the bundled one)."""
+def run(model_path=None, scenario=None, *, jobs: int = 1, progress=None, quick: bool = False) -> list[CaseRecord]:
+    """Judged records of one scenario (or all) on the given MJCF (default: the bundled one).
+
+    ``quick``: model 1 against MuJoCo only (no model 2, no outline-rule integration): the
+    check of one MJCF for the variants/sweep workflow, about 40 % less analytic work.
+    Parameters the analytic model cannot represent raise
+    :class:`~crossval.errors.OutsideAnalyticModel` (from :class:`Params`).
+    """
     names = SCENARIOS if scenario is None else (scenario,)
     for s in names:
         if s not in SPECS:
             raise ValueError(f"unknown butterfly scenario {s!r}; known: {SCENARIOS}")
-    results = simulate_all(names, model_path, jobs, progress)
+    results = simulate_all(names, model_path, jobs, progress, quick)
     out = []
     for s in names:
         out += _metrics(results[s])
@@ -421,13 +496,13 @@ def _figures(results: dict, out_dir: Path) -> list[str]:
         T, X1, o1, om = rr["T"], rr["X1"], rr["o1"], rr["om"]
         w = T <= rr["t_window"]
         fig, ax = plt.subplots(4, 2, figsize=(11, 10), sharex=True)
-        Nm = _moving_average(om["mean_normal_force"], FORCE_WINDOW)
-        N1 = _moving_average(o1["mean_normal_force"], FORCE_WINDOW)
+        Nm = _lowpass(om["mean_normal_force"])
+        N1 = _lowpass(o1["mean_normal_force"])
         pairs = [("frame angle (rad)", X1[:, 0], om["theta"]),
                  ("ball-centre arc length s_p (m)", o.centre_path_arc_length(X1[:, 1]),
                   o.centre_path_arc_length(om["beta"])),
                  ("ball spin (rad/s)", o1["spin"], om["spin"]),
-                 (f"normal force, {FORCE_WINDOW} ms mean (N)", N1, Nm)]
+                 ("normal force, low-passed (N)", N1, Nm)]
         for i, (lab, a1, am) in enumerate(pairs):
             if i == 3:
                 ax[i, 0].plot(T, om["normal_force"], color="0.8", lw=0.5, label="MuJoCo instantaneous")
@@ -437,6 +512,9 @@ def _figures(results: dict, out_dir: Path) -> list[str]:
             if i == 3:
                 ax[i, 0].plot(T[alive], rr["N2"][alive], "g:", label="model 2 (multiplier)")
                 ax[i, 0].axhline(0, color="k", lw=0.5)
+                t_hop = _first(_hop_mask(rr) & w, T)
+                if np.isfinite(t_hop):
+                    ax[i, 0].axvline(t_hop, color="m", ls="--", lw=0.8, label="vertex hops from")
             ax[i, 0].set_ylabel(lab, fontsize=8)
             ax[i, 0].axvline(rr["t_window"], color="k", ls=":", lw=0.8)
             d = np.abs(am - a1)
