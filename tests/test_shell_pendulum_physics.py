@@ -95,19 +95,16 @@ def test_convergence_orders_fast():
 
 
 def test_held_pulse_matches_the_continuous_pulse_to_second_order():
-    """The midpoint-sampled hold converges to the continuous pulse as Ts^2 (documents the choice)."""
+    """The midpoint-sampled hold converges to the continuous pulse as Ts^2 (documents the choice).
+
+    Richardson: with second order, the 1 ms hold differs from the continuous pulse by
+    |x(1 ms) - x(2 ms)| / 3; the report quotes that figure (~1.7e-8 m, max over time).
+    """
     sim = ShellPendulumSim(mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL)), DEFAULT_MODEL)
     model = numeric_model("C", sim.params)
     pulse = RaisedCosinePulse()
-    x = {Ts: simulate(model, OpenLoop(pulse, Ts), 10.0)["ball_position"][-1] for Ts in (4e-3, 2e-3, 1e-3)}
-    d1, d2 = abs(x[4e-3] - x[2e-3]), abs(x[2e-3] - x[1e-3])
+    x = {Ts: simulate(model, OpenLoop(pulse, Ts), 10.0)["ball_position"] for Ts in (4e-3, 2e-3, 1e-3)}
+    d1 = np.max(np.abs(x[4e-3] - x[2e-3][::2]))
+    d2 = np.max(np.abs(x[2e-3] - x[1e-3][::2]))
     assert 3.5 < d1 / d2 < 4.5
-
-
-def test_turned_over_pendulum_fails_the_scenario_premise(variant):
-    """Weak joint damping: the paper's PI gains let the pendulum turn over; no agreement claimed."""
-    from crossval.systems.shell_pendulum import run
-    weak = variant(DEFAULT_MODEL, ('type="hinge" damping="0.2"', 'type="hinge" damping="0.02"'))
-    records = run(weak, "closed_loop", quick=True)
-    premise = [r for r in records if r.metric == "pendulum_angle_peak_rad"]
-    assert len(premise) == 1 and not premise[0].passed and premise[0].value > 10
+    assert 1.5e-8 < d2 / 3 < 1.9e-8

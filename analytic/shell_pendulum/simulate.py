@@ -7,7 +7,8 @@ restart cheaply:
 
 ``ODE45``  the paper's Matlab settings: Dormand-Prince 5(4) (``dopri5``, the
            method of Matlab's ode45), RelTol 1e-6, AbsTol 1e-10, MaxStep 1e-3 s,
-           InitialStep 1e-6 s (applied at each restart).
+           InitialStep 1e-6 s at t = 0 (later restarts begin with min(period,
+           MaxStep), the step a continuous run has reached there).
 ``TIGHT``  the reference: Dormand-Prince 8(5,3) (``dop853``), RelTol 1e-12,
            AbsTol 1e-14, first step = the hold period.
 """
@@ -69,9 +70,17 @@ def simulate(model: NumericModel, law: InputLaw, t_final: float,
     form, p = model.formulation, model.params
     k1, k2 = (float(v) for v in model.torque_map())
     P = p.as_tuple()
-    solver = ode(state_derivative_function(form.name)).set_integrator(settings.method, rtol=settings.rtol, atol=settings.atol,
-                                     max_step=settings.max_step,
-                                     first_step=settings.first_step or Ts, nsteps=10**6)
+    f = state_derivative_function(form.name)
+
+    def make_solver(first_step):
+        return ode(f).set_integrator(settings.method, rtol=settings.rtol, atol=settings.atol,
+                                     max_step=settings.max_step, first_step=first_step,
+                                     nsteps=10**6)
+
+    # Matlab's InitialStep applies at t = 0; later restarts (at the sample instants) begin
+    # with the step a continuous run has reached there, the period or MaxStep if smaller
+    later = min(Ts, settings.max_step) if settings.max_step else Ts
+    solver = make_solver(settings.first_step or later)
     q, dq = form.coordinates(np.asarray(theta0, float), np.asarray(dtheta0, float))
     y = np.concatenate([q, dq])
     S = form.S
@@ -90,6 +99,8 @@ def simulate(model: NumericModel, law: InputLaw, t_final: float,
         torque[k] = tau
         # each integrate() is a fresh Dormand-Prince run from the current (t, y):
         # the integrator restarts at the sample instant with the new held value
+        if k == 1 and settings.first_step and settings.first_step != later:
+            solver = make_solver(later).set_initial_value(y, t)
         solver.set_f_params(tau, k1, k2, *P)
         y = solver.integrate(t + Ts)
         if not solver.successful() or not np.all(np.isfinite(y)):

@@ -225,11 +225,12 @@ def _markdown(results, records, rows, points, orders, params, figs, planar, cont
         "is evaluated every 5 ms on the state measured at the sample instant. MuJoCo's ctrl is "
         "set once per period (an integer number of its steps); the analytic integrator is "
         "restarted at every period boundary with the same held value. Both sides therefore "
-        "integrate the same piecewise-constant input; the held pulse differs from the continuous "
-        "one by ~1.7e-8 m in ball position, so feeding the analytic side the continuous pulse "
-        "would by itself use up the paper's figure.",
+        "integrate the same piecewise-constant input; the 1 ms held pulse moves the ball by up to "
+        "1.7e-8 m against the continuous pulse (Richardson estimate from 2 ms and 1 ms holds, "
+        "checked by the tests), so feeding the analytic side the continuous pulse would by "
+        "itself use up the paper's figure.",
         f"* **Integrators.** reference `{TIGHT.describe()}`; paper `{ODE45.describe()}` (Matlab "
-        "ode45's method and settings, InitialStep applied at every restart).",
+        "ode45's method and settings, InitialStep at t = 0, later restarts from min(period, MaxStep)).",
         "* **PI sign.** tau = -(P e + I ∫e), e = -5 - ω_b: a positive motor torque rolls the ball "
         "towards negative ω_b (reaction -τ on the shell), so the sign -1 is the stable one; "
         "with +1 the loop diverges (tested).",

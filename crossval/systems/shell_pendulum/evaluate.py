@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from analytic.shell_pendulum.formulations import FORMULATIONS
-from analytic.shell_pendulum.numeric import numeric_model
+from analytic.shell_pendulum.numeric import numeric_model, state_derivative_function
 from analytic.shell_pendulum.params import ShellPendulumParams
 from analytic.shell_pendulum.simulate import SETTINGS, simulate
 from crossval.errors import ModelError
@@ -196,6 +196,9 @@ def evaluate(scenarios, planar: str | Path | None, contact: str | Path | None, *
     sims = load_sims(planar, contact)
     params = next(iter(sims.values())).params
     tasks = [t for sc in scenarios for t in plan(sc, sims, all_excess, quick)] + list(extra_tasks)
+    if jobs > 1:   # derive and generate code once, before forking: the workers inherit it
+        for name in {t.formulation for t in tasks if t.side == "analytic"}:
+            state_derivative_function(name)
     order = sorted(range(len(tasks)), key=lambda i: -cost(tasks[i]))
     ran = run_tasks(run_task, [tasks[i] for i in order], jobs,
                     (lambda t: progress(f"{t.scenario}: {t.label}")) if progress else None)
