@@ -10,11 +10,8 @@ quick-mode run per scenario of the shipped variant(s) (``run(..., quick=True)``,
 """
 from __future__ import annotations
 
-import argparse
 import json
-import tempfile
 import time
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -24,16 +21,12 @@ from analytic.butterfly.params import Params
 from crossval.mjcf import load_model
 from crossval.systems import butterfly
 
+from _timing import parser, rate, report_seconds  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
 
-def rate(fn, n: int) -> float:
-    t0 = time.perf_counter()
-    fn(n)
-    return n / (time.perf_counter() - t0)
 
 
 def main() -> dict:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--skip-report", action="store_true")
+    ap = parser(__doc__)
     args = ap.parse_args()
     out: dict = {}
     t0 = time.perf_counter()
@@ -58,10 +51,7 @@ def main() -> dict:
     out["mujoco_steps_per_s"] = rate(lambda n: mujoco.mj_step(m, d, nstep=n), 5_000)
     out["mujoco_geoms"] = int(m.ngeom)
     if not args.skip_report:
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            butterfly.report(Path(tmp))
-            out["report_wall_s"] = time.perf_counter() - t0
+        out["report_wall_s"] = report_seconds(butterfly)
         variants = sorted(butterfly.DEFAULT_MODEL.parent.glob("variants/butterfly_*.xml"))
         for v in variants[:1]:
             for s in butterfly.SCENARIOS:

@@ -10,11 +10,8 @@ whole shell-pendulum part of ``crossval report`` (target: under 10 s on the
 """
 from __future__ import annotations
 
-import argparse
 import json
-import tempfile
 import time
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -26,16 +23,12 @@ from crossval.signals import OpenLoop, RaisedCosinePulse
 from crossval.systems import shell_pendulum
 from crossval.systems.shell_pendulum.mujoco_side import ShellPendulumSim
 
+from _timing import parser, rate, report_seconds  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
 
-def rate(fn, n: int) -> float:
-    t0 = time.perf_counter()
-    fn(n)
-    return n / (time.perf_counter() - t0)
 
 
 def main() -> dict:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--skip-report", action="store_true")
+    ap = parser(__doc__)
     args = ap.parse_args()
     path = shell_pendulum.DEFAULT_MODEL
     sim = ShellPendulumSim(mujoco.MjModel.from_xml_path(str(path)), path)
@@ -60,10 +53,7 @@ def main() -> dict:
         d = mujoco.MjData(m)
         out["mujoco_steps_per_s"][p.name] = rate(lambda n: mujoco.mj_step(m, d, nstep=n), 20_000)
     if not args.skip_report:
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            shell_pendulum.report(Path(tmp))
-            out["shell_pendulum_report_s"] = time.perf_counter() - t0
+        out["shell_pendulum_report_s"] = report_seconds(shell_pendulum)
     print(json.dumps(out, indent=1))
     return out
 

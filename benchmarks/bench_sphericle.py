@@ -10,11 +10,8 @@ bundled MJCF while driving, and the wall time of the sphericle part of
 """
 from __future__ import annotations
 
-import argparse
 import json
-import tempfile
 import time
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -25,10 +22,14 @@ from analytic.sphericle.rotations import cart_rotation, mat_to_quat
 from crossval.mjcf import load_model
 from crossval.systems import sphericle
 
+import tempfile  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from _timing import parser  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
+
 
 def main() -> dict:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--skip-report", action="store_true")
+    ap = parser(__doc__)
     args = ap.parse_args()
     out: dict = {}
     t0 = time.perf_counter()

@@ -34,7 +34,7 @@ def write_report(out_dir: Path, sections: list[ReportSection], total_wall: float
         "errata": [e.to_json() for s in sections for e in s.errata],
     }
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=1))
-    md = [f"# Cross-validation report",
+    md = ["# Cross-validation report",
           "",
           f"MuJoCo {mujoco.__version__}, NumPy {np.__version__}, SciPy {scipy.__version__}, "
           f"Python {platform.python_version()}. Total {total_wall:.1f} s. "

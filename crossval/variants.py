@@ -38,7 +38,7 @@ def report_variants(out_dir: Path, folder: Path = VARIANTS, jobs: int = 1, progr
     files = sorted(Path(folder).glob("*.xml"))
     results = run_tasks(_run, [str(f) for f in files], jobs,
                         (lambda t: progress(f"variant {Path(t).stem}")) if progress else None)
-    lines = [f"Files in `models_xml/variants/`, each recognised by its required names and "
+    lines = ["Files in `models_xml/variants/`, each recognised by its required names and "
              "cross-validated with its system's quick check of every scenario and the system's "
              "thresholds. *Tightest case* is the judged case closest to its tolerance.", "",
              "| variant | system | what differs | cases passed | tightest case: value / tolerance "

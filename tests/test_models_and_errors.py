@@ -4,7 +4,6 @@ from __future__ import annotations
 import json
 
 import mujoco
-import numpy as np
 import pytest
 
 from analytic.shell_pendulum.params import read_params

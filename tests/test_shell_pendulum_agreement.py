@@ -5,7 +5,6 @@ One module-scoped evaluation of both scenarios (the same work as the report,
 """
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from crossval.systems.shell_pendulum import CONTACT_MODEL, DEFAULT_MODEL

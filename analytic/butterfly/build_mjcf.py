@@ -92,7 +92,6 @@ def render(h_fine: float = 2e-3, h_coarse: float = 4e-3, timestep: float = 1e-4,
     """The MJCF text; the defaults are the bundled model, the keywords serve the contact study
     and the variants (``variant``: the header's "VARIANT:" line saying what differs)."""
     rho = np.sqrt(BALL_RADIUS**2 - HALF_DISTANCE**2)
-    outline = Outline(OUTLINE_A, OUTLINE_B, rho)
     z0 = OUTLINE_A - OUTLINE_B + rho            # ball centre in the upper dip, frame level
     solref = f"{timeconst:g} {dampratio:g}" if solref_direct is None else solref_direct
     betas = edge_angles(h_fine, h_coarse)

@@ -411,7 +411,6 @@ def errata(params) -> list[Erratum]:
     """The thesis's printed constraints against the exact geometry (numbers measured here)."""
     o = params.outline
     beta = np.linspace(-np.pi, np.pi, 20001)
-    exact = o.centre_path(beta)
     radial_rho = o.radial_offset_path(beta, params.rho)
     radial_R = o.radial_offset_path(beta, params.ball_radius)
     # distance of the radial-offset points from the exact centre path (via the footpoint)
@@ -462,7 +461,7 @@ def _figures(results: dict, out_dir: Path) -> list[str]:
 
     files = []
     r = results["pulse"]
-    p, o = r["params"], r["outline"]
+    o = r["outline"]
     beta = np.linspace(-np.pi, np.pi, 2000)
     fig, ax = plt.subplots(1, 2, figsize=(11, 5))
     c, pth = o.contact_point(beta), o.centre_path(beta)

@@ -803,7 +803,6 @@ def errata(params: Params, n_states: int = 20, seed: int = 0) -> tuple[list[Erra
         "roll subsystem (alpha, nu1, y, v), psi, and x - rho u", source="sec. 3.2")
     row("xi_4 of eq. 18", "xi_4 = -x_12", "xi_4 = -x_11 (alpha' = u' - beta' = nu2 - (nu2 + nu3) = -nu3)",
         "erratum", "x_12 = nu4 = w_uz is the turn rate; d/dt (x_3 - x_7) = -x_11", source="sec. 3.2")
-    sym = lin.longitudinal_symbolic()
     al_, bl_ = lin.longitudinal_numeric(params, mu_theta=0.7, kind="acc")
     alp, blp = paper.longitudinal_printed(ms, is_, mu, rho, params.com_offset, params.cart_inertia[1], g, 0.7)
     row("eq. 18 H and A31, A32", "H = M_s rho^2 + M_u h^2 + I_s + I_uy; -+M_u (rho-h) g / H",
@@ -863,7 +862,6 @@ def _printed_n_energy_drift(params: Params) -> float:
     from analytic.sphericle.rotations import quat_rate_world
     f = kane_functions()
     p = _ptuple(params)
-    fbar = params.input_matrix
     rho = params.shell_radius
 
     def rhs(t, s):

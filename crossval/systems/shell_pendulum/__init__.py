@@ -273,7 +273,7 @@ def _markdown(results, records, rows, points, orders, params, figs, planar, cont
         "",
         _case_table(records),
         "",
-        f"### Run times",
+        "### Run times",
         "",
         f"Whole shell-pendulum section: {wall:.1f} s with {jobs} process(es). Per simulation "
         "(s): " + ", ".join(f"{res.scenario}/{k} {t.wall_s:.2f}" for res in results.values()
