@@ -60,8 +60,8 @@ def _table(records) -> str:
     rows = [("scenario", "reference", "candidate", "metric", "value", "tolerance", "")]
     for r in records:
         tol = "-" if r.tolerance is None else ("≥" if r.bound == "min" else "≤") + f"{r.tolerance:.3g}"
-        rows.append((r.scenario, r.reference, r.candidate, r.metric, f"{r.value:.3e}", tol,
-                     "ok" if r.passed else "FAIL"))
+        verdict = "-" if r.tolerance is None and r.passed else "ok" if r.passed else "FAIL"
+        rows.append((r.scenario, r.reference, r.candidate, r.metric, f"{r.value:.3e}", tol, verdict))
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
     return "\n".join("  ".join(c.ljust(w) for c, w in zip(row, widths)) for row in rows)
 

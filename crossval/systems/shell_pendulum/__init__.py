@@ -124,7 +124,8 @@ def _case_table(records: list[CaseRecord]) -> str:
     for r in records:
         tol = "-" if r.tolerance is None else ("≥ " if r.bound == "min" else "≤ ") + _fmt(r.tolerance)
         lines.append(f"| {r.scenario} | {r.reference} | {r.candidate} | {r.metric} | "
-                     f"{_fmt(r.value)} | {tol} | {'yes' if r.passed else '**NO**'} |")
+                     f"{_fmt(r.value)} | {tol} | "
+                     f"{'-' if r.tolerance is None else 'yes' if r.passed else '**NO**'} |")
     return "\n".join(lines)
 
 
