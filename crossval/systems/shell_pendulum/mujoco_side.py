@@ -57,11 +57,12 @@ class ShellPendulumSim:
                   settle: float | None = None) -> None:
         """Put the robot at absolute angles theta0 = (theta_b, theta_p), rates dtheta0, rolling.
 
-        The contact model is settled on the floor first when it starts at rest
+        The contact model is settled on the floor first when it starts at rest in the
+        zero position
         (``settle`` seconds, default :attr:`SETTLE_S`; 0 disables).
         """
         if settle is None:
-            settle = self.SETTLE_S if not any(dtheta0) else 0.0
+            settle = self.SETTLE_S if not any(theta0) and not any(dtheta0) else 0.0
         m, lay, R = self.model, self.layout, self.params.shell_radius
         mujoco.mj_resetData(m, data)
         tb, tp = theta0
