@@ -37,7 +37,8 @@
       its penetration only by friction creep (notes/butterfly.md). With mu = 2 the ball sticks in
       the wedge and the agreement is lost
       (6.8e-4 m); mu = 0.5 leaves too little traction once the wedge's lateral friction takes its
-      share (MuJoCo's ball slips ~0.2 s before the model's |T| = mu N). The rolling model needs
+      share (MuJoCo's ball slipped ~0.2 s before the model's |T| = mu N, a limit that is itself
+      low by R/rho: the two inclined contacts carry up to mu R/rho N). The rolling model needs
       |T|/N < 0.06 in the pulse scenario.
     * impratio 0.5 (friction softer than the normal: less lateral friction is loaded into the
       wedge while the ball touches two capsules per plate), noslip_iterations 0. Ball position

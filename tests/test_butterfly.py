@@ -1,6 +1,6 @@
 """Butterfly robot: geometry, derivation, models 1 and 2, MJCF, bad input, agreement thresholds.
 
-Run alone with ``.venv/bin/pytest tests/test_butterfly.py -q -p no:cacheprovider`` (about 16-25 s).
+Run alone with ``.venv/bin/pytest tests/test_butterfly.py -q -p no:cacheprovider`` (57 tests, about 18-22 s).
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from analytic.butterfly.geometry import Outline
 from analytic.butterfly.integrate import rk4_zoh
 from analytic.butterfly.params import Params
 from analytic.butterfly.scenarios import SinePulse
-from crossval.errors import ModelError, OutsideAnalyticModel
+from crossval.errors import ModelError, OutsideAnalyticModel, SimulationError
 from crossval.mjcf import check_data, load_model
 from crossval.systems import butterfly as B
 
@@ -83,15 +83,23 @@ def test_perimeters_and_dip_curvature():
     assert RHO < OUT.min_concave_radius                       # no cusp on the centre path
 
 
-def test_coin_rotation_decides_the_rolling_term():
-    """A ball of radius rho rolling once round a circle of radius a turns (a + rho)/rho times
-    (centre-path rule); the outline rule would give a/rho."""
-    a = 0.05
-    coin = Outline(a, 0.0, RHO)
-    turns_centre = coin.centre_path_perimeter / (2 * np.pi * RHO)
-    turns_outline = coin.outline_perimeter / (2 * np.pi * RHO)
-    assert abs(turns_centre - (a + RHO) / RHO) < 1e-12
-    assert abs(turns_centre - turns_outline - 1.0) < 1e-12
+def test_model1_rolling_term_coin_rotation_and_lap():
+    """Model 1's own spin expression (reduced.derive()["omega_b"]), not the geometry's arc lengths:
+    on a circle (b = 0) a ball of rolling radius rho turns (a + rho)/rho times per lap relative to
+    the frame (coin-rotation paradox), the outline variant a/rho; on the butterfly outline, one
+    lap of model 1's spin integrates to the centre-path perimeter / rho (numpy geometry route)."""
+    import sympy as sp
+    from analytic.butterfly import symbolic as S
+    for variant, rate in (("centre", S.a + S.rho), ("outline", S.a)):
+        w = reduced.derive(variant)["omega_b"]
+        circle = sp.simplify(w.subs(S.b, 0) - (S.thd + rate * S.bed / S.rho))
+        assert circle == 0
+    w = sp.lambdify((S.be, S.a, S.b, S.rho), reduced.derive("centre")["omega_b"].subs({S.thd: 0, S.bed: 1}))
+    w_out = sp.lambdify((S.be, S.a, S.b, S.rho), reduced.derive("outline")["omega_b"].subs({S.thd: 0, S.bed: 1}))
+    lap = quad(w, 0.0, 2 * np.pi, args=(0.1095, 0.0405, RHO), epsabs=1e-13, epsrel=1e-13, limit=200)[0]
+    lap_out = quad(w_out, 0.0, 2 * np.pi, args=(0.1095, 0.0405, RHO), epsabs=1e-13, epsrel=1e-13, limit=200)[0]
+    assert abs(lap - OUT.centre_path_perimeter / RHO) < 1e-9
+    assert abs((lap - lap_out) / (2 * np.pi) - 1.0) < 1e-9          # exactly one extra turn per lap
 
 
 # ------------------------------------------------------------------------------ params / MJCF
@@ -140,6 +148,85 @@ def test_bad_input_raises_naming_the_file(variant, edit, exc, words):
         Params.from_model(load_model(path), path)
     assert words in str(info.value)
     assert str(path) in str(info.value)
+
+
+def _drop_lines(path, tmp_path, keep):
+    out = tmp_path / "edited.xml"
+    out.write_text("".join(line for line in path.read_text().splitlines(True) if keep(line)))
+    return out
+
+
+CHAIN_EDITS = {
+    # five consecutive front capsules removed: a gap in the chain
+    "gap": lambda line: not any(f'name="front_edge_{k}"' in line for k in range(100, 105)),
+    # the back plate removed: one plate only
+    "one plate": lambda line: 'name="back_edge_' not in line,
+}
+
+
+@pytest.mark.parametrize("edit, words", [("gap", "not closed and contiguous"), ("one plate", "back (y < 0)")])
+def test_broken_capsule_chain_raises(tmp_path, edit, words):
+    path = _drop_lines(XML, tmp_path, CHAIN_EDITS[edit])
+    with pytest.raises(ModelError, match=r"plate") as info:
+        Params.from_model(load_model(path), path)
+    assert words in str(info.value) and str(path) in str(info.value)
+
+
+def test_unequal_plates_raise(tmp_path):
+    """Front plate with one capsule split in two (still closed and on the outline): not a mirror image."""
+    text = XML.read_text()
+    line = next(ln for ln in text.splitlines() if 'name="front_edge_7"' in ln)
+    nums = [float(v) for v in line.split('fromto="')[1].split('"')[0].split()]
+    a, b = np.array(nums[:3]), np.array(nums[3:])
+    # split point: on the capsule-axis curve (the outline offset by -r_e rho/R), at y = w
+    beta, _ = OUT.footpoint((0.5 * (a + b))[[0, 2]])
+    xz = OUT.centre_path(beta, offset=-5e-4 * RHO / 0.01655)
+    m = np.array([xz[0], a[1], xz[1]])
+    f = lambda u, v: " ".join(f"{x:.12g}" for x in (*u, *v))  # noqa: E731
+    new = line.replace(line.split('fromto="')[1].split('"')[0], f(a, m)) + "\n" + \
+        line.replace('front_edge_7', 'front_edge_7b').replace(line.split('fromto="')[1].split('"')[0], f(m, b))
+    path = tmp_path / "split.xml"
+    path.write_text(text.replace(line, new))
+    with pytest.raises(ModelError, match="1931 and 1930 edge capsules"):
+        Params.from_model(load_model(path), path)
+
+
+def test_ball_that_cannot_collide_raises(variant):
+    path = variant(XML, ('name="ball_geom" type="sphere" size="0.01655" contype="1" conaffinity="2"',
+                         'name="ball_geom" type="sphere" size="0.01655" contype="0" conaffinity="0"'))
+    with pytest.raises(ModelError, match="cannot collide") as info:
+        Params.from_model(load_model(path), path)
+    assert str(path) in str(info.value)
+
+
+def test_rotated_frame_body_raises(variant):
+    path = variant(XML, ('<body name="frame">', '<body name="frame" euler="0.1 0 0">'))
+    with pytest.raises(OutsideAnalyticModel, match="must not be rotated"):
+        Params.from_model(load_model(path), path)
+
+
+def test_excluded_contact_is_a_simulation_error(variant):
+    """A ball that never touches the plates (here an <exclude> pair, which Params cannot see)."""
+    from analytic.butterfly.twin import Twin
+    path = variant(XML, ("  <actuator>", '  <contact>\n    <exclude body1="frame" body2="ball"/>\n  </contact>\n\n'
+                                         "  <actuator>"))
+    with pytest.raises(SimulationError, match="touches no plate") as info:
+        Twin(path).run(0.01, B.PERIOD)
+    assert str(path) in str(info.value)
+
+
+def test_ripple_beyond_the_bracket_raises(tmp_path):
+    """A chain so coarse (0.1 rad pieces on the lobes) that its ripple exceeds the 1e-4 m bracket."""
+    from analytic.butterfly import build_mjcf
+    from analytic.butterfly.mjcf_geometry import centre_locus_ripple
+    path = tmp_path / "coarse.xml"
+    path.write_text(build_mjcf.render(h_coarse=0.1))
+    m = load_model(path)
+    with pytest.raises(ModelError, match="leaves the"):
+        centre_locus_ripple(m, Params.from_model(m, path), n_samples=2000)
+    with pytest.raises(ModelError, match="leaves the"):
+        B.validate_model(m, str(path))
+    B.validate_model(load_model(XML), str(XML))                      # the bundled model passes
 
 
 def test_missing_file_is_a_model_error(tmp_path):
@@ -262,27 +349,65 @@ def test_late_scenarios_position_and_angle(results, scenario):
 
 @pytest.mark.parametrize("scenario", B.SCENARIOS)
 def test_normal_force_within_one_percent(results, scenario):
-    """The issue's 1 % aim, in every scenario, with the low-pass of FORCE_BOX/FORCE_PASSES.
+    """The issue's 1 % aim, in every scenario, with the low-pass of FORCE_BOX/FORCE_PASSES, over the
+    window that ends (for every record) at the onset of the vertex-hop regime.
 
-    The former single 10 ms box stays reported (informational): in the late scenarios it is
-    2-3 % off because it samples MuJoCo's crease/vertex velocity jitter (notes/butterfly.md)."""
+    The former single 10 ms box stays reported (informational): in the late scenarios it fails
+    the 1 % even on the shortened window because it samples MuJoCo's crease/vertex velocity jitter."""
     r = _records(results, scenario)
+    res = results[scenario]
     c = r[("model1", "mujoco", "normal_force_max_rel_ratio")]
     assert c.passed and c.value < B.TOL_FORCE_REL
     box = r[("model1", "mujoco", "normal_force_box10ms_max_rel_ratio")].value
+    past = r[("model1", "mujoco", "normal_force_past_hop_onset_max_rel_ratio")]
     hops = r[("model1", "mujoco", "hop_regime_samples_count")].value
     if scenario == "pulse":
-        assert hops == 0 and c.value < 1e-3
+        assert hops == 0 and c.value < 1e-3 and np.isinf(res["t_hop"])
     else:
-        assert box > 0.015                             # the old protocol's 2-3 % is still visible
-        assert 0 < hops < 40                           # the hop regime is the last tens of ms
-        res = results[scenario]
-        w = res["T"] <= res["t_window"] + 1e-12
+        assert res["window_limit"].startswith("vertex-hop") and res["t_window"] == res["t_hop"]
+        assert box > B.TOL_FORCE_REL                   # the old protocol still fails the aim
+        assert past.tolerance is None and past.value > c.value
+        assert 0 < hops < 60                           # the hop regime: the last tens of ms of rolling
         v = res["outline"].centre_path_speed(res["X1"][:, 1]) * res["X1"][:, 3]
         ratio = res["params"].ball_mass * v**2 / res["params"].vertex_arc_radius / res["o1"]["normal_force"]
-        first = np.flatnonzero(w & (ratio >= 1))[0]
-        assert np.all(ratio[first:np.flatnonzero(w)[-1] + 1] >= 1)   # once hopping, it stays
+        span = (res["T"] >= res["t_hop"]) & (res["T"] <= res["t_rolling"])
+        assert np.all(ratio[span] >= 1) and np.all(ratio[res["T"] < res["t_hop"]] < 1)   # once hopping, it stays
         assert r[("model1", "mujoco", "contact_gap_samples_count")].value > 0
+
+
+def test_sliding_phase_reduces_to_model1(params):
+    """Newton-Euler of the sliding phase with the friction set to model 1's rolling traction gives
+    model 1's accelerations and normal force (independent route: Lagrangian vs free-body)."""
+    from analytic.butterfly import sliding
+    f1 = reduced.make_rhs(params)
+    for x in _states(10, RNG_SEED + 2):
+        o = reduced.outputs(params, [0.0], x[None], [0.01])
+        N, T = o["normal_force"][0], o["tangential_force"][0]
+        fs = sliding.make_rhs(params, T / N / params.traction_limit, with_forces=True)
+        xs = np.r_[x, x[2] + params.outline.centre_path_speed(x[1]) * x[3] / params.rho]
+        d, Ns = fs(0.0, xs, 0.01)
+        assert np.abs(d[2:4] - f1(0.0, x, 0.01)[2:]).max() <= 1e-10 * max(1.0, np.abs(d[2:4]).max())
+        assert abs(Ns - N) < 1e-12
+
+
+def test_window_length_is_judged(results):
+    """The window cannot shrink silently: window_end_s is a judged lower bound."""
+    full = {s: _records(results, s)[("model1", "mujoco", "window_end_s")] for s in B.SCENARIOS}
+    assert full["pulse"].tolerance == pytest.approx(1.5) and full["pulse"].bound == "min"
+    for s in ("pd_turn", "contact_loss"):
+        assert full[s].tolerance == pytest.approx(B.WINDOW_MIN_FRACTION * results[s]["t_model_end"])
+    assert all(c.passed for c in full.values())
+    shrunk = dict(results["contact_loss"], t_window=0.05)
+    assert not _records({"x": shrunk}, "x")[("model1", "mujoco", "window_end_s")].passed
+
+
+def test_traction_limit_of_the_inclined_contacts(params, results):
+    """|T| <= mu R/rho N: the in-plane normal force is 2 f_n rho/R, the friction along t up to 2 mu f_n."""
+    assert params.traction_limit == pytest.approx(params.friction * 0.01655 / RHO, rel=1e-12)
+    res = results["contact_loss"]
+    i = np.searchsorted(res["T"], res["t_slip_model"])
+    assert abs(res["T2"][i]) / res["N2"][i] >= params.traction_limit
+    assert abs(res["T2"][i - 1]) / res["N2"][i - 1] < params.traction_limit
 
 
 def test_force_lowpass_response():
@@ -317,7 +442,9 @@ def test_quick_mode_is_a_subset_with_the_same_values(results):
     """run(quick=True): model 1 and MuJoCo only; the shared records carry the same numbers."""
     quick = {(c.reference, c.candidate, c.metric): c for c in B.run(None, "contact_loss", quick=True)}
     full = _records(results, "contact_loss")
-    assert {k for k in quick if "liftoff" not in k[2]} < set(full)
+    geometry = {k for k in quick if k[0] == "exact_centre_path"}
+    assert {k[2] for k in geometry} == {"centre_locus_ripple_max_abs_m", "centre_locus_ripple_concave_max_abs_m"}
+    assert {k for k in quick if "liftoff" not in k[2]} - geometry < set(full)
     assert not any("model2" in (k[0], k[1]) for k in quick)
     assert all(c.passed for c in quick.values())
     for k in ("ball_position_max_abs_m", "normal_force_max_rel_ratio", "ball_spin_rms_rad_s"):
@@ -341,7 +468,9 @@ def test_contact_loss_times(results):
     res = results["contact_loss"]
     assert 0.5 < res["t_N0"] < 0.7                       # model 2's normal force crosses zero
     assert res["t_slip_model"] < res["t_N0"]            # friction saturates first
-    assert res["t_slip_model"] - B.LIFTOFF_MARGIN_S <= res["t_liftoff_mj"] <= res["t_N0"] + B.LIFTOFF_MARGIN_S
+    # the sliding phase (kinetic friction mu R/rho N after the slip onset) reaches N = 0 earlier
+    assert res["t_slip_model"] < res["t_slide_N0"] < res["t_N0"] and res["slide"]["slip_sign_ok"]
+    assert res["t_slip_model"] - B.LIFTOFF_MARGIN_S <= res["t_liftoff_mj"] <= res["t_slide_N0"] + B.LIFTOFF_MARGIN_S
     assert np.isinf(results["pulse"]["t_liftoff_mj"])   # the pulse keeps the ball on
 
 
@@ -386,4 +515,9 @@ def test_report_section(results, tmp_path, monkeypatch):
     assert ("contact_loss", "liftoff_after_slip_onset_s") in metrics
     assert all(c.metric.endswith(("_m", "_rad", "_rad_s", "_m_s", "_N", "_s", "_ratio", "_count"))
                for c in sec.cases)
-    assert len(sec.errata) == 7
+    assert len(sec.errata) == 8
+    # unjudged records print "-" in the pass column, judged ones yes/NO
+    rows = [ln for ln in sec.markdown.splitlines() if "| contact_loss | model1 | mujoco | hop_regime_samples_count" in ln]
+    assert rows and rows[0].endswith("| - | - |")
+    rows = [ln for ln in sec.markdown.splitlines() if "| pulse | model1 | mujoco | ball_position_max_abs_m" in ln]
+    assert rows and rows[0].endswith("| yes |")

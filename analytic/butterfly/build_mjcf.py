@@ -42,6 +42,7 @@ BALL_MASS = 3.0e-3                              # kg
 BALL_INERTIA = 5.48e-7                          # kg m^2, thin shell 2/3 m R^2
 FRAME_INERTIA = 1.581e-3                        # kg m^2 about the motor axis
 EDGE_RADIUS = 5.0e-4                            # capsule radius r_e, m (ours)
+RHO = np.sqrt(BALL_RADIUS**2 - HALF_DISTANCE**2)  # rolling radius, m (derived, not written)
 
 
 def edge_angles(h_fine: float, h_coarse: float, margin: float = 0.05) -> np.ndarray:
@@ -56,7 +57,7 @@ def edge_angles(h_fine: float, h_coarse: float, margin: float = 0.05) -> np.ndar
     The layout is symmetric about beta = 0, pi/2, pi; beta = 0 and pi (the
     bottoms of the dips) are mid-segment, so the ball at rest sits on a flat piece.
     """
-    rho = np.sqrt(BALL_RADIUS**2 - HALF_DISTANCE**2)
+    rho = RHO
     outline = Outline(OUTLINE_A, OUTLINE_B, rho)
     half = [0.5 * h_fine]
     while half[-1] < 0.5 * np.pi:
@@ -75,7 +76,7 @@ def edge_angles(h_fine: float, h_coarse: float, margin: float = 0.05) -> np.ndar
 
 def edge_vertices(betas: np.ndarray, side: float) -> np.ndarray:
     """Capsule-axis vertices (n + 1, 3) of one plate (closed chain), side = +1 or -1."""
-    rho = np.sqrt(BALL_RADIUS**2 - HALF_DISTANCE**2)
+    rho = RHO
     outline = Outline(OUTLINE_A, OUTLINE_B, rho)
     beta = np.concatenate([betas, [betas[0] + 2 * np.pi]])
     xz = outline.centre_path(beta, offset=-EDGE_RADIUS * rho / BALL_RADIUS)
@@ -91,7 +92,7 @@ def render(h_fine: float = 2e-3, h_coarse: float = 4e-3, timestep: float = 1e-4,
            variant: str = "") -> str:
     """The MJCF text; the defaults are the bundled model, the keywords serve the contact study
     and the variants (``variant``: the header's "VARIANT:" line saying what differs)."""
-    rho = np.sqrt(BALL_RADIUS**2 - HALF_DISTANCE**2)
+    rho = RHO
     z0 = OUTLINE_A - OUTLINE_B + rho            # ball centre in the upper dip, frame level
     solref = f"{timeconst:g} {dampratio:g}" if solref_direct is None else solref_direct
     betas = edge_angles(h_fine, h_coarse)
@@ -146,7 +147,8 @@ def render(h_fine: float = 2e-3, h_coarse: float = 4e-3, timestep: float = 1e-4,
       its penetration only by friction creep (notes/butterfly.md). With mu = 2 the ball sticks in
       the wedge and the agreement is lost
       (6.8e-4 m); mu = 0.5 leaves too little traction once the wedge's lateral friction takes its
-      share (MuJoCo's ball slips ~0.2 s before the model's |T| = mu N). The rolling model needs
+      share (MuJoCo's ball slipped ~0.2 s before the model's |T| = mu N, a limit that is itself
+      low by R/rho: the two inclined contacts carry up to mu R/rho N). The rolling model needs
       |T|/N < 0.06 in the pulse scenario.
     * impratio {impratio:g} (friction softer than the normal: less lateral friction is loaded into the
       wedge while the ball touches two capsules per plate), noslip_iterations {noslip}. Ball position
@@ -210,9 +212,8 @@ VARIANTS = {
         friction=0.8,
         variant="edge/ball friction mu = 0.8 instead of 1.0, everything else as models_xml/butterfly.xml\n"
                 "  (below the wedge's jam limit rho/d = 0.87; the two inclined contacts carry an in-plane\n"
-                "  traction up to mu R/rho = 1.22 times the in-plane normal force; the comparison windows,\n"
-                "  which keep |T| < mu N/2, end earlier: pd_turn 0.990 s, contact_loss 0.498 s instead of\n"
-                "  1.008 s and 0.515 s)"),
+                "  traction up to mu R/rho = 1.22 times the in-plane normal force; the comparison windows\n"
+                "  end at the vertex-hop onset as for mu = 1: pd_turn 0.996 s, contact_loss 0.486 s)"),
 }
 
 

@@ -39,8 +39,9 @@ plate::
 
     v_rel(p) + w_rel e_y x (-rho n) = 0.
 
-In the x-z plane ``e_y x n = -t`` for our orientation (t = unit tangent towards
-increasing beta), so ``v_rel(p) = rho w_rel t`` and, with ``v_rel(p) = s_p' beta' t``,
+In the x-z plane ``e_y x n = +t`` for our orientation (n = [sin g, cos g],
+t = [cos g, -sin g], the unit tangent towards increasing beta), so
+``e_y x (-rho n) = -rho t``, ``v_rel(p) = rho w_rel t`` and, with ``v_rel(p) = s_p' beta' t``,
 
     rho * w_rel = d s_p / dt         (s_p = arc length of the BALL-CENTRE path)
 

@@ -24,28 +24,23 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from .params import Params
+from crossval.errors import ModelError
+
+from .params import Params, chain_order, edge_capsules
 
 
 def capsule_axes(model: mujoco.MjModel, params: Params):
-    """In-plane (x, z) axis segments (A, B) of the front plate's capsules, sorted by beta, and w."""
+    """In-plane (x, z) axis segments (A, B) of the front plate's capsules, sorted by beta, and w.
+
+    The same colliding capsules that :meth:`Params.from_model` checks (closed, contiguous,
+    mirrored chains), via :func:`~analytic.butterfly.params.edge_capsules`.
+    """
     frame = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "frame")
-    A, B, Y = [], [], []
-    for k in range(model.ngeom):
-        if model.geom_bodyid[k] != frame or model.geom_type[k] != mujoco.mjtGeom.mjGEOM_CAPSULE:
-            continue
-        rot = np.empty(9)
-        mujoco.mju_quat2Mat(rot, model.geom_quat[k])
-        half = model.geom_size[k, 1] * rot.reshape(3, 3)[:, 2]
-        a, b = model.geom_pos[k] - half, model.geom_pos[k] + half
-        if a[1] > 0:
-            A.append(a[[0, 2]])
-            B.append(b[[0, 2]])
-            Y.append(a[1])
-    A, B = np.array(A), np.array(B)
-    mid = 0.5 * (A + B)
-    order = np.argsort(np.arctan2(mid[:, 0], mid[:, 1]))
-    return A[order], B[order], float(np.mean(Y))
+    _, A, B = edge_capsules(model, frame)
+    front = 0.5 * (A[:, 1] + B[:, 1]) > 0
+    A, B = A[front], B[front]
+    order = chain_order(A, B)
+    return A[order][:, [0, 2]], B[order][:, [0, 2]], float(np.mean(np.r_[A[:, 1], B[:, 1]]))
 
 
 def _dist_to_segments(P, A, B):
@@ -60,7 +55,9 @@ def centre_locus_ripple(model: mujoco.MjModel, params: Params, n_samples: int = 
     """Ripple s(beta) - rho of the ball-centre locus on the capsule chain, m.
 
     Returns (beta, ripple): beta uniform over [-pi, pi). Bisection on s (60 halvings of
-    a 2e-4 m bracket: resolution 1e-22 m, far below float precision).
+    a 2e-4 m bracket: resolution 1e-22 m, far below float precision). A ripple that reaches
+    the bracket (|s - rho| >= 1e-4 m, five times the position aim) is not measured but
+    raised as :class:`~crossval.errors.ModelError`.
     """
     o = params.outline
     A, B, w = capsule_axes(model, params)
@@ -72,12 +69,19 @@ def centre_locus_ripple(model: mujoco.MjModel, params: Params, n_samples: int = 
     cand = (idx[:, None] + np.arange(-neighbours, neighbours)[None, :]) % len(A)
     Ac, Bc = A[cand], B[cand]
     c, n = o.contact_point(beta), o.outward_normal(beta)
-    lo = np.full(beta.size, params.rho - 1e-4)
-    hi = np.full(beta.size, params.rho + 1e-4)
+    bracket = 1e-4
+    lo = np.full(beta.size, params.rho - bracket)
+    hi = np.full(beta.size, params.rho + bracket)
     for _ in range(60):
         s = 0.5 * (lo + hi)
         d = _dist_to_segments(c + s[:, None] * n, Ac, Bc).min(axis=1)
         inside = d < rho_axis
         lo = np.where(inside, s, lo)
         hi = np.where(inside, hi, s)
-    return beta, 0.5 * (lo + hi) - params.rho
+    ripple = 0.5 * (lo + hi) - params.rho
+    worst = float(np.abs(ripple).max())
+    if worst > bracket * (1 - 1e-9):
+        raise ModelError(params.source or "<model>", f"the capsule chain's ball-centre locus leaves the "
+                         f"+-{bracket:g} m measuring bracket around the exact path (pieces too coarse or "
+                         f"edge radius too large): chord ripple >= {worst:.3g} m")
+    return beta, ripple

@@ -100,14 +100,16 @@ def outputs(params, times, states, inputs, variant: str = "centre"):
     Returns a dict of arrays: ``ball_xz`` (N, 2) world ball centre, m; ``spin`` ball
     angular velocity about +y, rad/s; ``energy`` T + V, J; ``normal_force`` and
     ``tangential_force`` (in-plane contact force of both plates on the ball,
-    along the world outward normal and the tangent t), N.
+    along the world outward normal and the tangent t), N; ``force_xz`` (N, 2) the same
+    force as a world vector, N; ``normal_xz`` (N, 2) the world outward normal.
     """
     mh, out = compiled(variant)
     rhs = make_rhs(params, variant)
     pv = params.vector()
     n = len(times)
     res = {k: np.empty(n) for k in ("spin", "energy", "normal_force", "tangential_force")}
-    res["ball_xz"] = np.empty((n, 2))
+    for k in ("ball_xz", "force_xz", "normal_xz"):
+        res[k] = np.empty((n, 2))
     m, g = params.ball_mass, params.gravity
     for i in range(n):
         x = states[i]
@@ -117,6 +119,8 @@ def outputs(params, times, states, inputs, variant: str = "centre"):
         az = j10 * qdd[0] + j11 * qdd[1] + cz
         Fx, Fz = m * ax, m * az + m * g              # force of the plates on the ball
         res["ball_xz"][i] = (Px, Pz)
+        res["force_xz"][i] = (Fx, Fz)
+        res["normal_xz"][i] = (nx, nz)
         res["spin"][i] = w
         res["energy"][i] = E
         res["normal_force"][i] = Fx * nx + Fz * nz

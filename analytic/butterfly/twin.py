@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 
 from crossval.errors import SimulationError
-from crossval.mjcf import check_data, load_model, require
+from crossval.mjcf import check_data, load_model
 
 from .integrate import Trajectory
 from .params import Params
@@ -41,11 +41,11 @@ class Twin:
         self.path = Path(path)
         self.model = load_model(self.path)
         self.params = Params.from_model(self.model, self.path)
-        ids = require(self.model, self.path, body=("frame", "ball"), actuator=("frame_motor",))
-        self.ball = ids["ball"]
-        self.actuator = ids["frame_motor"]
-        m = self.model
-        self.hinge = [j for j in range(m.njnt) if m.jnt_bodyid[j] == ids["frame"]][0]
+        m = self.model                      # names checked by Params.from_model (crossval.mjcf.require)
+        frame = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "frame")
+        self.ball = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "ball")
+        self.actuator = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "frame_motor")
+        self.hinge = [j for j in range(m.njnt) if m.jnt_bodyid[j] == frame][0]
         self.free = [j for j in range(m.njnt) if m.jnt_bodyid[j] == self.ball][0]
         self.ball_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == self.ball}
         if m.actuator_trntype[self.actuator] != mujoco.mjtTrn.mjTRN_JOINT or \
@@ -147,6 +147,10 @@ class Twin:
             mujoco.mj_step(m, d, nstep=n_sub)
             check_data(m, d, self.path)
             obs.append(self.observe(d, beta_guess=obs[-1]["beta"]))
+            if k == 0 and obs[0]["n_contacts"] == 0 and obs[1]["n_contacts"] == 0:
+                raise SimulationError(self.path, "the ball touches no plate at t = 0 nor during the first "
+                                                 "control period (check the ball's and the edge capsules' "
+                                                 "contype/conaffinity and <exclude> pairs)")
         us.append(us[-1] if us else 0.0)
         keys = obs[0].keys()
         out = {k: np.array([o[k] for o in obs]) for k in keys}

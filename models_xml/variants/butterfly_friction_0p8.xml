@@ -1,9 +1,8 @@
 <!--
   VARIANT: edge/ball friction mu = 0.8 instead of 1.0, everything else as models_xml/butterfly.xml
   (below the wedge's jam limit rho/d = 0.87; the two inclined contacts carry an in-plane
-  traction up to mu R/rho = 1.22 times the in-plane normal force; the comparison windows,
-  which keep |T| < mu N/2, end earlier: pd_turn 0.990 s, contact_loss 0.498 s instead of
-  1.008 s and 0.515 s)
+  traction up to mu R/rho = 1.22 times the in-plane normal force; the comparison windows
+  end at the vertex-hop onset as for mu = 1: pd_turn 0.996 s, contact_loss 0.486 s)
 
   Butterfly robot: a ball rolling on the outer edges of two parallel 8-shaped plates turned
   about their centre by a motor. MuJoCo twin for analytic/butterfly (crossval system "butterfly").
@@ -43,7 +42,8 @@
       its penetration only by friction creep (notes/butterfly.md). With mu = 2 the ball sticks in
       the wedge and the agreement is lost
       (6.8e-4 m); mu = 0.5 leaves too little traction once the wedge's lateral friction takes its
-      share (MuJoCo's ball slips ~0.2 s before the model's |T| = mu N). The rolling model needs
+      share (MuJoCo's ball slipped ~0.2 s before the model's |T| = mu N, a limit that is itself
+      low by R/rho: the two inclined contacts carry up to mu R/rho N). The rolling model needs
       |T|/N < 0.06 in the pulse scenario.
     * impratio 0.5 (friction softer than the normal: less lateral friction is loaded into the
       wedge while the ball touches two capsules per plate), noslip_iterations 0. Ball position
