@@ -63,7 +63,10 @@
   Timestep 1e-4 s: implicitfast is first order and the floor track error
   against the analytic model is ~0.69 m/s * dt over 8 s of the turning scenario,
   so 1e-4 s meets the 1e-4 m aim (see notes/sphericle.md); solref timeconst
-  2 ms stays >= 2 dt for every timestep of the convergence study (<= 1e-3 s).
+  2 ms stays >= 2 dt for every timestep of the convergence study (<= 1e-3 s) and
+  >= 4 dt (required by the loader: the step-doubled run at 2 dt must not be
+  clamped). The drive gears must be (0, +-rho, 0) and (0, 0, +-1): ctrl is then
+  exactly (u_f, u_tau) of the paper's F-bar (the loader refuses other gears).
   Note: the paper's F-bar = [0 0 rho 0; 0 0 0 1]^T has the opposite sign on
   u_f for this (forward = +x_cart) convention; see the errata table.
 -->

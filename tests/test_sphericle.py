@@ -90,6 +90,22 @@ BAD = [
      OutsideAnalyticModel, "limits"),
     ("filtered drive", ('<motor name="drive_turn"', '<general name="drive_turn" dyntype="filter" dynprm="0.1"'),
      OutsideAnalyticModel, "plain motor"),
+    ("forward gear not rho", ('gear="0 -0.15 0 0 0 0"', 'gear="0 -0.10 0 0 0 0"'), ModelError, "+-rho"),
+    ("forward gear turns", ('gear="0 -0.15 0 0 0 0"', 'gear="0 -0.15 0.2 0 0 0"'), ModelError, "+-rho"),
+    ("turn gear not 1", ('gear="0 0 1 0 0 0"', 'gear="0 0 2 0 0 0"'), ModelError, "u_tau"),
+    ("rolling friction", (('material="grid" condim="4"', 'material="grid" condim="6"'),
+                          ('friction="1.0 0.05 0" solref', 'friction="1.0 0.05 0.001" solref')),
+     OutsideAnalyticModel, "rolling friction"),
+    ("shell margin", ('size="0.15" material="shell" condim="4"', 'size="0.15" material="shell" condim="4" margin="0.01"'),
+     OutsideAnalyticModel, "margin"),
+    ("cart gravcomp", ('<body name="cart" pos="0 0 0">', '<body name="cart" pos="0 0 0" gravcomp="1">'),
+     OutsideAnalyticModel, "gravcomp"),
+    ("solref override", ('gravity="0 0 -9.81"/>', 'gravity="0 0 -9.81" o_solref="0.01 1"><flag override="enable"/></option>'),
+     OutsideAnalyticModel, "override"),
+    ("damper not on the joint", ('<general name="no_side_slip" joint="cart_ball"',
+                                 '<general name="no_side_slip" jointinparent="cart_ball"'),
+     OutsideAnalyticModel, "no_side_slip"),
+    ("contact timeconst below 4 dt", ('solref="0.002 1"', 'solref="0.0003 1"'), OutsideAnalyticModel, "timeconst"),
 ]
 
 
@@ -213,19 +229,30 @@ def test_kinematic_fields_satisfy_constraints():
 
 
 def test_global_integration_through_singularity():
-    """Straight roll along +y: R_s(t) = R_x(-u1 t / rho) R_s(0) exactly; passes v = -pi/2."""
-    rho, u1, n, period = 0.15, 0.1, 400, 0.01
-    q0 = np.array([0, 0, 0.0, 0.0, 0.0, np.pi / 2])
-    res = K.integrate_global(q0, np.full(n, u1), np.zeros(n), period, rho)
-    t = res["time"]
-    err = max(rotation_angle(rot_x(-u1 * tk / rho) @ shell_rotation(0, 0, 0), r) for tk, r in zip(t, res["R_s"]))
+    """Generic start, constant u1 and u2 != 0: closed form R_s(t) = R_z(theta) exp(t G)
+    R_z(theta0)^T R_s(0), G = (u1/rho)[e_y]x - u2 [e_z]x (the rolling axis R_z(theta) e_y
+    turns with the heading); the run passes within 0.01 rad of the chart pole v = -pi/2."""
+    from scipy.linalg import expm
+    from analytic.sphericle.rotations import rot_z, skew
+    rho, u1, u2, n, period = 0.15, 0.1, 0.3, 400, 0.01
+    q0 = np.array([0.1, -0.2, 0.7, -0.8, 0.5, 0.9])
+    res = K.integrate_global(q0, np.full(n, u1), np.full(n, u2), period, rho)
+    t, th0 = res["time"], q0[5]
+    gen = (u1 / rho) * skew([0, 1, 0]) - u2 * skew([0, 0, 1])
+    r0 = rot_z(th0).T @ shell_rotation(*q0[2:5])
+    err = max(rotation_angle(rot_z(th0 + u2 * tk) @ expm(tk * gen) @ r0, r) for tk, r in zip(t, res["R_s"]))
     assert err < 1e-9
-    assert np.abs(res["xy"][-1] - [0.0, u1 * n * period]).max() < 1e-12
+    th = th0 + u2 * t
+    xy = q0[:2] + (u1 / u2) * np.column_stack([np.sin(th) - np.sin(th0), np.cos(th0) - np.cos(th)])
+    assert np.abs(res["xy"] - xy).max() < 1e-10
     v = res["chart"][:, 1]
-    assert v.min() < -1.5           # went through the chart singularity v = -pi/2
-    # the chart form agrees away from the singularity
-    qc = K.integrate_chart(q0, u1, 0.0, 1.0, rho)
-    assert np.allclose(qc[2:5], res["chart"][100], atol=1e-8)
+    k_pole = int(np.argmax(np.abs(v)))
+    assert np.abs(v).max() > np.pi / 2 - 1e-2 and 0 < k_pole < n      # through the singularity, mid-run
+    # eq. 3 in the chart (g1, g2 as derived) agrees where the chart is regular
+    k = int(np.argmax(np.abs(v[:k_pole]) > 1.2)) if np.any(np.abs(v[:k_pole]) > 1.2) else k_pole // 2
+    qc = K.integrate_chart(q0, u1, u2, t[k], rho)
+    assert rotation_angle(shell_rotation(*qc[2:5]), res["R_s"][k]) < 1e-8
+    assert np.abs(qc[:2] - res["xy"][k]).max() < 1e-9
 
 
 # ------------------------------------------------------------------ energy ----
@@ -291,6 +318,20 @@ def test_longitudinal_model(params):
     assert S._same_expression(L.longitudinal_ctrb_det(), L.longitudinal_ctrb_det_closed_form(), 1)
 
 
+def test_longitudinal_input_follows_the_gear(tmp_path, params):
+    """Q_alpha comes from the MJCF gear: flipping drive_forward's sign flips B of the
+    force-input linear model, and the 12-state linearization agrees with it."""
+    path = _write(tmp_path, XML.replace('gear="0 -0.15 0 0 0 0"', 'gear="0 0.15 0 0 0 0"'), "flipped.xml")
+    pf = Params.from_path(path)
+    assert pf.input_map[0][0] == pytest.approx(+0.15)
+    _, b = L.longitudinal_numeric(params, 0.0, "force")
+    a_f, b_f = L.longitudinal_numeric(pf, 0.0, "force")
+    assert np.abs(b_f + b).max() < 1e-15 and np.abs(b).max() > 1.0
+    a12, b12 = L.full_linearization(pf)
+    p, _ = L.longitudinal_projection()
+    assert np.abs(p @ b12[:, :1] - b_f).max() < 1e-12
+
+
 # -------------------------------------------------------------- signals -------
 def test_zoh_samples_midpoints():
     sig = S.Signal(S.Pulse(2.0, 0.0, 1.0), S.Step(0.5, 0.5), 1.0)
@@ -318,7 +359,7 @@ def test_report_all_cases_pass(section):
     assert len(judged) >= 15
     for c in section.cases:
         assert c.system == "sphericle" and np.isfinite(c.value)
-        assert c.metric.endswith(("_m", "_rad", "_rad_s", "_kg_m2", "_s", "_analytic", "_mujoco", "order",
+        assert c.metric.endswith(("_m", "_rad", "_rad_s", "_kg_m2", "_s", "_analytic", "_mujoco", "order", "_rel",
                                   "12state", "longitudinal"))
 
 
@@ -384,7 +425,52 @@ def test_constraint_violations_small(section):
 def test_kinematic_and_large_rotation(section):
     assert _case(section, "kinematic", "track_max_abs_m").passed
     assert _case(section, "turning", "shell_rotation_total_rad", "analytic:dynamic").value > 2 * np.pi
-    assert _case(section, "turning", "chart_v_max_abs_rad", "analytic:dynamic").value > 1.5
+    # the turning run's contact point passes (within 1e-3 rad) through the chart pole v = pi/2
+    assert _case(section, "turning", "chart_v_max_abs_rad", "analytic:dynamic").value > np.pi / 2 - 1e-3
+    assert abs(shell_chart(quat_to_mat(S.TURNING_SHELL_QUAT0))[1]) < 1.2      # started well away from it
+    # ... and both sides still agree there (global orientation, no chart in either integrator)
+    assert _case(section, "turning", "shell_orientation_max_rad", S.RICHARDSON).passed
+
+
+def test_vectorized_quaternions():
+    rng = np.random.default_rng(5)
+    q = rng.normal(size=(6, 4))
+    assert np.abs(S.quats_to_mats(q) - np.array([quat_to_mat(x) for x in q])).max() < 1e-15
+
+
+def test_chart_v_record_is_the_chart():
+    """The record is v of eq. 1 (rest: v = 0), not arcsin of another matrix entry."""
+    assert shell_chart(np.eye(3))[1] == pytest.approx(0.0, abs=1e-15)
+    assert shell_chart(shell_rotation(0.3, -1.1, 0.4))[1] == pytest.approx(-1.1, rel=1e-12)
+
+
+RICHARDSON_METRICS = [(sc, m) for sc in ("turning", "free_swing") for m in
+                      ("shell_angvel_max_abs_rad_s", "cart_relrate_max_abs_rad_s", "shell_orientation_max_rad",
+                       "cart_orientation_max_rad")] + [
+    ("turning", "track_8s_max_abs_m"), ("free_swing", "track_max_abs_m"), ("free_swing", "energy_rel_drift_mujoco"),
+    ("straight", "shell_x_max_abs_m"), ("straight", "shell_angvel_max_abs_rad_s"), ("straight", "cart_pitch_max_abs_rad")]
+
+
+@pytest.mark.parametrize("scenario,metric", RICHARDSON_METRICS)
+def test_richardson_records_judged(section, scenario, metric):
+    c = _case(section, scenario, metric, S.RICHARDSON)
+    assert c.tolerance is not None and c.passed and "0.1 x" in c.note
+
+
+def test_richardson_detects_five_percent_inertia_error(params):
+    """A 5 % error in I_ux, invisible to the step-doubling records (blind band), is
+    detected by the Richardson records of the turning run and of the free swing."""
+    path, model, _ = S._load(None)
+    ix, iy, iz = params.cart_inertia
+    wrong = params.replace(cart_inertia=(0.95 * ix, iy, iz))
+    recs = S._scenario_turning(path, model, params, quick=True, analytic_params=wrong)
+    raw = [r for r in recs if r.candidate == "mujoco" and r.tolerance is not None]
+    rich = {r.metric: r for r in recs if r.candidate == S.RICHARDSON}
+    assert raw and all(r.passed for r in raw)           # the blind band of the old check
+    assert rich["shell_angvel_max_abs_rad_s"].value > 2 * rich["shell_angvel_max_abs_rad_s"].tolerance
+    recs = S._scenario_free_swing(path, model, params, analytic_params=wrong)
+    rich = {r.metric: r for r in recs if r.candidate == S.RICHARDSON and r.reference == "analytic:dynamic"}
+    assert all(r.value > 50 * r.tolerance for r in rich.values())
 
 
 def test_errata_verdicts(section):

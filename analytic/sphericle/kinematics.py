@@ -104,3 +104,19 @@ def integrate_chart(q0: np.ndarray, u1: float, u2: float, t_end: float, rho: flo
     sol = solve_ivp(chart_rhs, (0.0, t_end), q0, method="DOP853", args=(u1, u2, rho),
                     rtol=1e-10, atol=1e-12)
     return sol.y[:, -1]
+
+
+def integrate_chart_held(q0: np.ndarray, u1: np.ndarray, u2: np.ndarray, period: float, rho: float,
+                         rtol: float = 1e-10, atol: float = 1e-12) -> np.ndarray:
+    """Eq. 3 in the (u, v, psi) chart (g1, g2 of :func:`input_fields`) with inputs held
+    over each period; returns q at the period boundaries, (n+1, 6). Only valid away
+    from v = +-pi/2 (the second route to :func:`integrate_global`)."""
+    q = np.asarray(q0, float).copy()
+    out = np.empty((len(u1) + 1, 6))
+    out[0] = q
+    for k in range(len(u1)):
+        sol = solve_ivp(chart_rhs, (k * period, (k + 1) * period), q, method="DOP853",
+                        args=(float(u1[k]), float(u2[k]), rho), rtol=rtol, atol=atol)
+        q = sol.y[:, -1]
+        out[k + 1] = q
+    return out

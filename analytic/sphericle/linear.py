@@ -160,7 +160,12 @@ def longitudinal_numeric(params: Params, mu_theta: float = 0.0, kind: str = "for
     sub = {p: vals[str(p)] for p in s["params"]}
     sub[s["mu"]] = mu_theta
     key = "force" if kind == "force" else "acc"
-    return (np.array(s[f"A_{key}"].subs(sub), float), np.array(s[f"B_{key}"].subs(sub), float))
+    a, b = np.array(s[f"A_{key}"].subs(sub), float), np.array(s[f"B_{key}"].subs(sub), float)
+    if key == "force":
+        # the symbolic model has Q_alpha = rho u_f (Fbar_31 = -rho, alpha' = -nu3); the
+        # actual generalized force on nu3 comes from the MJCF gear: Q_alpha = -Fbar_31 u_f
+        b = b * (-params.input_map[0][0] / params.shell_radius)
+    return a, b
 
 
 def longitudinal_projection() -> tuple[np.ndarray, np.ndarray]:

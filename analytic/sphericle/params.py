@@ -159,9 +159,19 @@ class Params:
         imap = ((cols[0][0], cols[1][0]), (cols[0][1], cols[1][1]))
         if abs(np.linalg.det(np.asarray(imap))) < 1e-12:
             raise ModelError(path, "drive_forward and drive_turn gears are not independent")
+        # the paper's F-bar: u_f is the wheels' tangential force at the inner surface
+        # (torque +-rho u_f about the axle y), u_tau the turning torque (+-1 about z);
+        # any other gear makes ctrl something else than (u_f, u_tau)
+        if abs(abs(imap[0][0]) - rho) > 1e-9 * rho or abs(imap[1][0]) > 0:
+            raise ModelError(path, f"drive_forward gear must be (0, +-rho, 0) = (0, +-{rho:g}, 0) so that ctrl is the "
+                                   f"wheel force u_f of F-bar; got (0, {imap[0][0]:g}, {imap[1][0]:g})")
+        if abs(abs(imap[1][1]) - 1.0) > 1e-9 or abs(imap[0][1]) > 0:
+            raise ModelError(path, f"drive_turn gear must be (0, 0, +-1) so that ctrl is the turning torque u_tau; "
+                                   f"got (0, {imap[0][1]:g}, {imap[1][1]:g})")
         s = ids[SIDE_SLIP_ACTUATOR]
         gear = model.actuator_gear[s, :3]
-        if (model.actuator_trnid[s, 0] != ball or np.linalg.norm(gear - [1, 0, 0]) > 1e-12
+        if (model.actuator_trntype[s] != mujoco.mjtTrn.mjTRN_JOINT
+                or model.actuator_trnid[s, 0] != ball or np.linalg.norm(gear - [1, 0, 0]) > 1e-12
                 or model.actuator_biastype[s] != mujoco.mjtBias.mjBIAS_AFFINE):
             raise OutsideAnalyticModel(path, "no_side_slip must be a velocity actuator on cart_ball axis x, gear 1 0 0")
         if abs(model.actuator_gainprm[s, 0]) > 0 or np.any(np.abs(model.actuator_biasprm[s, :2]) > 0):
@@ -250,3 +260,21 @@ def _check_mechanism(model: mujoco.MjModel, path, shell: int, cart: int, sphere:
     if condim < 4 or fric[0] <= 0 or fric[1] <= 0:
         raise bad(path, f"the shell-floor contact must roll without slip or spin: condim >= 4 with sliding and "
                         f"torsional friction > 0 (got condim {condim}, friction {fric[:2]})")
+    if condim > 4 and fric[2] > 0:
+        raise bad(path, f"condim {condim} with rolling friction {fric[2]:g}: rolling resistance is not in the "
+                        "analytic model (use condim 4)")
+    for g in (sphere, f):
+        if model.geom_margin[g] != 0 or model.geom_gap[g] != 0:
+            raise bad(path, f"geom '{model.geom(g).name}' has margin/gap {model.geom_margin[g]:g}/{model.geom_gap[g]:g}: "
+                            "the contact would act away from the surface (shell rolling on a larger radius)")
+        tc = model.geom_solref[g, 0]
+        if tc <= 0 or tc < 4 * model.opt.timestep:
+            raise bad(path, f"geom '{model.geom(g).name}' solref timeconst {tc:g} s must be >= 4 timestep "
+                            f"({4 * model.opt.timestep:g} s): MuJoCo silently raises it to 2 dt, which would change "
+                            "the contact between the run and its step-doubled twin")
+    if model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_OVERRIDE:
+        raise bad(path, "option flag override (o_solref/o_solimp/o_margin) replaces the contact parameters the "
+                        "MJCF declares; not supported")
+    if np.any(model.body_gravcomp != 0):
+        grav = [model.body(b).name for b in range(model.nbody) if model.body_gravcomp[b] != 0]
+        raise bad(path, f"gravcomp on bodies {grav}: gravity compensation is not in the analytic model")

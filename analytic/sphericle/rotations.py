@@ -68,6 +68,17 @@ def quat_to_mat(q) -> np.ndarray:
         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
+def quats_to_mats(quats) -> np.ndarray:
+    """Vectorized :func:`quat_to_mat` for an (n, 4) array of unit quaternions -> (n, 3, 3)."""
+    q = np.asarray(quats, float)
+    w, x, y, z = (q / np.linalg.norm(q, axis=1, keepdims=True)).T
+    r = np.empty((len(w), 3, 3))
+    r[:, 0, 0] = 1 - 2 * (y * y + z * z); r[:, 0, 1] = 2 * (x * y - w * z); r[:, 0, 2] = 2 * (x * z + w * y)
+    r[:, 1, 0] = 2 * (x * y + w * z); r[:, 1, 1] = 1 - 2 * (x * x + z * z); r[:, 1, 2] = 2 * (y * z - w * x)
+    r[:, 2, 0] = 2 * (x * z - w * y); r[:, 2, 1] = 2 * (y * z + w * x); r[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return r
+
+
 def quat_mul(a, b) -> np.ndarray:
     aw, ax, ay, az = a
     bw, bx, by, bz = b

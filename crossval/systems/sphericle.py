@@ -33,7 +33,8 @@ from analytic.sphericle import paper
 from analytic.sphericle.derivation import PARAM_NAMES, kane_at, quadratic_coefficients
 from analytic.sphericle.params import Params
 from analytic.sphericle.rotations import (cart_chart, cart_rotation, quat_mul, quat_to_mat,
-                                          rotation_angle, mat_to_quat)
+                                          rotation_angle, mat_to_quat, quats_to_mats, shell_chart,
+                                          shell_rotation)
 from crossval.errors import SimulationError
 from crossval.mjcf import check_data, load_model
 from crossval.records import CaseRecord, Erratum, ReportSection, judge
@@ -76,6 +77,32 @@ CONVERGENCE_STEPS = (1e-3, 5e-4, 2.5e-4)   # s, extra MuJoCo timesteps of the st
 # Energy: floor = the damper's dissipation kv int w_ux^2 dt, measured.
 # ----------------------------------------------------------------------------
 STEP_DOUBLING_FACTOR = 1.5
+# Sharp check (the step-doubling records above have a blind band: the difference to
+# the analytic model is |E_model + c dt| with est ~ c dt, so a model error E_model
+# anywhere in about [-0.5, +2.5] c dt passes; they mainly check MuJoCo's first-order
+# self-consistency). The analytic model is therefore also judged against the
+# Richardson-extrapolated MuJoCo result 2 obs(dt) - obs(2dt) (candidate
+# "mujoco(richardson)"). With e(dt) = c1 dt + c2 dt^2 its residual is -2 c2 dt^2, i.e.
+# 2 (k - 1) est with k = c(2dt)/c(dt) the drift of the error constant between dt and
+# 2 dt; measured k - 1 <= 2 % (track error/dt over the sweep 1e-3 .. 1e-4 s, recorded
+# as error_constant_spread), so the residual is <= 0.04 est; 0.1 est leaves 2.5x. The
+# contact floor (not removed by extrapolation, it does not scale with dt) enters with
+# 1.5, but here as rel x the total variation of the observable (path length, sum
+# |d nu|, total rotation) rather than rel x its max: a relative perturbation rel of the
+# dynamics accumulates along the motion (phase drift of the free swing's oscillation).
+# Measured: the free swing's Richardson residual is independent of dt (8.0e-6 m /
+# 1.1e-4 rad/s from the pairs (2e-4, 4e-4), (1e-4, 2e-4), (5e-5, 1e-4) s), independent
+# of kv (1e5 .. 1e7) and noslip iterations, and 3.9x larger with solref 4 ms (4.0x the
+# penetration): it is the contact floor, and rel x max|nu| under-estimated it ~10x.
+RICHARDSON_EST_FACTOR = 0.1
+FLOOR_FACTOR = 1.5
+RICHARDSON = "mujoco(richardson)"
+
+#: initial shell orientation of the turning run: chosen (from an analytic run started
+#: at R_s = I) so that the contact point passes through the pole v = +pi/2 of the
+#: (u, v, psi) chart at t = 6 s; the shell is isotropic, so this is a relabelling of the
+#: shell only and the same motion, now through the chart singularity.
+TURNING_SHELL_QUAT0 = (0.82675682, -0.55436988, 0.0, 0.09564098)
 
 TOL = {
     ("turning", "track_8s_max_abs_m"): (1e-4, "issue aim; first order c*dt with c = 0.69 m/s over 8 s: 6.9e-5 m"),
@@ -204,8 +231,14 @@ def _mechanical_energy(model, params, qpos, qvel) -> float:
 
 
 def run_mujoco(model: mujoco.MjModel, path, params: Params, inputs: np.ndarray,
-               cart_quat0=None, period: float = PERIOD) -> MujocoRun:
-    """Settle, then run with ``inputs`` held per period; raise on any MuJoCo warning."""
+               cart_quat0=None, period: float = PERIOD, shell_quat0=None) -> MujocoRun:
+    """Settle, then run with ``inputs`` held per period; raise on any MuJoCo warning.
+
+    ``cart_quat0``: initial ball-joint quaternion (cart relative to the shell);
+    ``shell_quat0``: initial shell orientation (world). The shell is an isotropic
+    sphere, so its orientation is a label only (it does not enter the dynamics); the
+    cart's world orientation is kept when the shell is relabelled.
+    """
     dt = model.opt.timestep
     nsub = int(round(period / dt))
     if abs(nsub * dt - period) > 1e-12 * period:
@@ -227,6 +260,11 @@ def run_mujoco(model: mujoco.MjModel, path, params: Params, inputs: np.ndarray,
     data.qpos[:2] = 0.0
     if cart_quat0 is not None:
         data.qpos[7:11] = cart_quat0
+    if shell_quat0 is not None:
+        cart_world = quat_mul(data.qpos[3:7], data.qpos[7:11])
+        qs = np.asarray(shell_quat0, float) / np.linalg.norm(shell_quat0)
+        data.qpos[3:7] = qs
+        data.qpos[7:11] = quat_mul(qs * [1, -1, -1, -1], cart_world)
     data.time = 0.0
     preload = preload_side_slip_damper(model, data, path)
     n = len(inputs)
@@ -320,13 +358,8 @@ def preload_side_slip_damper(model, data, path, max_iter: int = 20) -> float:
 
 
 def _world_omega(quats, w_local):
-    """Rotate local angular velocities to the world, vectorized."""
-    w, x, y, z = quats.T
-    r = np.empty((len(w), 3, 3))
-    r[:, 0, 0] = 1 - 2 * (y * y + z * z); r[:, 0, 1] = 2 * (x * y - w * z); r[:, 0, 2] = 2 * (x * z + w * y)
-    r[:, 1, 0] = 2 * (x * y + w * z); r[:, 1, 1] = 1 - 2 * (x * x + z * z); r[:, 1, 2] = 2 * (y * z - w * x)
-    r[:, 2, 0] = 2 * (x * z - w * y); r[:, 2, 1] = 2 * (y * z + w * x); r[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return np.einsum("nij,nj->ni", r, w_local)
+    """Rotate local angular velocities to the world."""
+    return np.einsum("nij,nj->ni", quats_to_mats(quats), w_local)
 
 
 # ----------------------------------------------------------------------------
@@ -361,16 +394,58 @@ def _rec_sd(scenario, reference, candidate, metric, value, est, floor, wall, not
     """Record judged against 1.5 (step-doubling estimate + contact floor); see 'Tolerances'."""
     tol = STEP_DOUBLING_FACTOR * (est + floor)
     reason = (f"tol = {STEP_DOUBLING_FACTOR:g} (step-doubling est {est:.3g} + contact floor {floor:.3g}): "
-              "first-order integrator error bound |obs(2dt) - obs(dt)| measured on this model")
+              "first-order integrator error bound |obs(2dt) - obs(dt)| measured on this model; a weak check "
+              "(a model error up to ~0.5 c dt passes): the sharp one is the mujoco(richardson) record")
     return judge(NAME, scenario, reference, candidate, metric, value, tol, wall,
                  note="; ".join(x for x in (reason, note) if x))
 
 
-def run_doubled(path, params, inputs, timestep, cart_quat0=None) -> "MujocoRun":
+def run_doubled(path, params, inputs, timestep, cart_quat0=None, shell_quat0=None) -> "MujocoRun":
     """The same MuJoCo run at twice the MJCF timestep, on its own copy of the model."""
     mc = load_model(path)
     mc.opt.timestep = 2.0 * timestep
-    return run_mujoco(mc, path, params, inputs, cart_quat0=cart_quat0)
+    return run_mujoco(mc, path, params, inputs, cart_quat0=cart_quat0, shell_quat0=shell_quat0)
+
+
+def _quat_extrapolate(qa, qb):
+    """Richardson for orientations: q_a (x) conj(q_b) (x) q_a, i.e. R_a R_b^T R_a
+    (R_a = R* exp(e dt), R_b = R* exp(2 e dt) -> R*, up to O(e^2 dt^2) commutators)."""
+    out = np.empty_like(qa)
+    for i, (a, b) in enumerate(zip(qa, qb)):
+        q = quat_mul(quat_mul(a, b * [1, -1, -1, -1]), a)
+        out[i] = q / np.linalg.norm(q)
+    return out
+
+
+def richardson_states(m: "MujocoRun", m2: "MujocoRun") -> np.ndarray:
+    """dt -> 0 extrapolation 2 obs(dt) - obs(2 dt) of a MuJoCo run and its step-doubled
+    twin (positions, quasi-velocities; orientations by :func:`_quat_extrapolate`)."""
+    s = m.states.copy()
+    s[:, :2] = 2 * m.states[:, :2] - m2.states[:, :2]
+    s[:, 10:14] = 2 * m.states[:, 10:14] - m2.states[:, 10:14]
+    s[:, 2:6] = _quat_extrapolate(m.states[:, 2:6], m2.states[:, 2:6])
+    s[:, 6:10] = _quat_extrapolate(m.states[:, 6:10], m2.states[:, 6:10])
+    return s
+
+
+def _variation(x) -> float:
+    """Total variation max_k sum_t |x_k(t+1) - x_k(t)| of sampled observables (columns)."""
+    x = np.asarray(x, float)
+    return float(np.abs(np.diff(x, axis=0)).sum(0).max())
+
+
+def _path_length(xy) -> float:
+    return float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
+
+
+def _rec_rich(scenario, metric, value, est, floor, wall, note=""):
+    """Analytic model judged against the Richardson-extrapolated MuJoCo result, with
+    tol = 0.1 est + 1.5 floor (see 'Tolerances')."""
+    tol = RICHARDSON_EST_FACTOR * est + FLOOR_FACTOR * floor
+    reason = (f"tol = {RICHARDSON_EST_FACTOR:g} x step-doubling est {est:.3g} + {FLOOR_FACTOR:g} x contact floor "
+              f"{floor:.3g}: residual of the dt -> 0 extrapolation 2 obs(dt) - obs(2dt)")
+    return judge(NAME, scenario, "analytic:dynamic", RICHARDSON, metric, value, tol, wall,
+                 note="; ".join(x for x in (reason, note) if x))
 
 
 def _rolling_rel(m: "MujocoRun", params) -> float:
@@ -439,6 +514,13 @@ def _scenario_straight(path, model, params, store=None):
             _rec_sd("straight", ref, cand, "cart_pitch_max_abs_rad", dpitch.max(), est_p,
                     rel * np.abs(pitch).max(), wall),
             judge(NAME, "straight", ref, cand, "cart_pitch_rms_rad", _rms(dpitch), None, wall)]
+    mr = richardson_states(m, m2)
+    out += [_rec_rich("straight", "shell_x_max_abs_m", np.abs(a.states[:, :2] - mr[:, :2]).max(), est_x,
+                      rel * _path_length(m.states[:, :2]), wall),
+            _rec_rich("straight", "shell_angvel_max_abs_rad_s", np.abs(a.states[:, 10:12] - mr[:, 10:12]).max(),
+                      est_w, rel * _variation(m.states[:, 10:12]), wall),
+            _rec_rich("straight", "cart_pitch_max_abs_rad", np.abs(_cart_pitch(a.states) - _cart_pitch(mr)).max(),
+                      est_p, rel * _variation(pitch[:, None]), wall)]
     out += constraint_records("straight", m, params, wall)
     # small input: linearized longitudinal model (force input) against MuJoCo
     sig_s = SIGNALS["straight_small"]
@@ -496,16 +578,16 @@ def simulate_longitudinal(params, u_f, mu_theta=0.0):
     return xi
 
 
-def _scenario_turning(path, model, params, store=None, quick=False):
+def _scenario_turning(path, model, params, store=None, quick=False, analytic_params=None):
     out = []
     sig = SIGNALS["turning"]
     u = sig.held()
     t0 = time.perf_counter()
-    m = run_mujoco(model, path, params, u)
+    m = run_mujoco(model, path, params, u, shell_quat0=TURNING_SHELL_QUAT0)
     t_mj = m.wall_s
-    m2 = run_doubled(path, params, u, m.timestep)
+    m2 = run_doubled(path, params, u, m.timestep, shell_quat0=TURNING_SHELL_QUAT0)
     t1 = time.perf_counter()
-    a = dyn.simulate_zoh(params, m.states[0], u, PERIOD)
+    a = dyn.simulate_zoh(analytic_params or params, m.states[0], u, PERIOD)
     t_an = time.perf_counter() - t1
     wall = time.perf_counter() - t0
     ref, cand = "analytic:dynamic", "mujoco"
@@ -514,7 +596,12 @@ def _scenario_turning(path, model, params, store=None, quick=False):
     dist8 = float(np.sum(np.hypot(*np.diff(a.states[:i8 + 1, :2], axis=0).T)))
     dnu = np.abs(a.states[:, 10:14] - m.states[:, 10:14])
     es, eu = _orientation_errors(a.states, m.states)
-    v_an = np.array([quat_to_mat(q)[2, 2] for q in a.states[:, 2:6]])
+    v_an = np.array([shell_chart(quat_to_mat(q))[1] for q in a.states[:, 2:6]])
+    mr = richardson_states(m, m2)
+    track_r = np.hypot(*(a.states[:, :2] - mr[:, :2]).T)
+    dnu_r = np.abs(a.states[:, 10:14] - mr[:, 10:14])
+    es_r, eu_r = _orientation_errors(a.states, mr)
+    est_x = np.hypot(*(m2.states[:, :2] - m.states[:, :2]).T)
     rel = _rolling_rel(m, params)
     est_nu = np.abs(m2.states[:, 10:14] - m.states[:, 10:14])
     est_s, est_u = _orientation_errors(m2.states, m.states)
@@ -540,8 +627,17 @@ def _scenario_turning(path, model, params, store=None, quick=False):
               rot_total, None, wall,
               note="total rotation angle of the shell (large rotations exercised)"),
         judge(NAME, "turning", "analytic:dynamic", "analytic:dynamic", "chart_v_max_abs_rad",
-              float(np.max(np.abs(np.arcsin(np.clip(-v_an, -1, 1))))), None, wall,
-              note="|v| of the (u, v, psi) chart reached (pi/2 = 1.571 is the singularity)"),
+              float(np.max(np.abs(v_an))), None, wall,
+              note=f"|v| of the (u, v, psi) chart (eq. 1) reached, at t = {np.argmax(np.abs(v_an)) * PERIOD:.2f} s "
+                   f"(pi/2 = 1.5708 is the singularity; start v = {v_an[0]:.3f}, TURNING_SHELL_QUAT0)"),
+        _rec_rich("turning", "track_8s_max_abs_m", track_r[:i8 + 1].max(), est_x[:i8 + 1].max(),
+                  rel * _path_length(m.states[:i8 + 1, :2]), wall),
+        _rec_rich("turning", "shell_angvel_max_abs_rad_s", dnu_r[:, :2].max(), est_nu[:, :2].max(),
+                  rel * _variation(m.states[:, 10:12]), wall),
+        _rec_rich("turning", "cart_relrate_max_abs_rad_s", dnu_r[:, 2:].max(), est_nu[:, 2:].max(),
+                  rel * _variation(m.states[:, 12:14]), wall),
+        _rec_rich("turning", "shell_orientation_max_rad", es_r.max(), est_s.max(), rel * rot_total, wall),
+        _rec_rich("turning", "cart_orientation_max_rad", eu_r.max(), est_u.max(), rel * rot_total, wall),
         judge(NAME, "turning", "timing", "analytic", "analytic_wall_s", t_an, None, t_an),
         judge(NAME, "turning", "timing", "mujoco", "mujoco_wall_s", t_mj, None, t_mj),
     ]
@@ -565,7 +661,7 @@ def _scenario_turning(path, model, params, store=None, quick=False):
     for dt in (d for d in CONVERGENCE_STEPS if abs(d - m.timestep) > 1e-12):
         mc = load_model(path)
         mc.opt.timestep = dt
-        r = run_mujoco(mc, path, params, u[:i8])
+        r = run_mujoco(mc, path, params, u[:i8], shell_quat0=TURNING_SHELL_QUAT0)
         dts.append(dt)
         errs.append(np.hypot(*(a.states[:i8 + 1, :2] - r.states[:, :2]).T).max())
     order = np.polyfit(np.log(dts), np.log(errs), 1)[0]
@@ -575,26 +671,50 @@ def _scenario_turning(path, model, params, store=None, quick=False):
                          note="timestep convergence study"))
     out.append(_rec("turning", ref, "mujoco(dt sweep)", "convergence_order", order, wall_c, bound="min",
                     note=f"least-squares slope of log(track error) vs log(dt) over dt={sorted(dts)}"))
+    c_err = np.array(errs) / np.array(dts)
+    out.append(judge(NAME, "turning", ref, "mujoco(dt sweep)", "track_error_constant_spread_rel", float(np.ptp(c_err) / c_err.min()),
+                     None, wall_c, note="(max - min) / min of track error / dt over the sweep: the stability of the "
+                                       "error constant that justifies the Richardson factor 0.1"))
     if store is not None:
         store["turning"] = dict(m=m, a=a, dts=dts, errs=errs, order=order, a_pn=a_pn)
     return out
 
 
 def _scenario_kinematic(path, model, params, store=None):
+    """Kinematic model (eq. 3) fed with the MuJoCo cart's odometry.
+
+    u1 = -rho w_uy (period mean; the wheels' rolling speed on the inner surface),
+    u2 = the cart's absolute heading rate (period mean of d yaw/dt, yaw of the cart's x
+    axis projected on the floor; w_uz differs from it by the tilt coupling). The
+    kinematic model keeps the cart at the bottom; a cart tilted so that its radial
+    axis e3 has the horizontal part e3_h puts the contact point rho e3_h away from the
+    odometry point. Compared: the raw track (bound rho x tilt), the track corrected by
+    -rho (e3_h(t) - e3_h(0)) (exact up to the contact floor), the shell orientation
+    (bound: tilt; the rolling holonomy of the offset path is not corrected), and the
+    chart form of eq. 3 (g1, g2) against the global integration.
+    """
     sig = SIGNALS["kinematic"]
     u = sig.held()
     t0 = time.perf_counter()
     m = run_mujoco(model, path, params, u)
+    rho = params.shell_radius
+    r_u = quats_to_mats(m.states[:, 6:10])
+    yaw = np.unwrap(np.arctan2(r_u[:, 1, 0], r_u[:, 0, 0]))
+    e3_h = r_u[:, :2, 2]
+    u2 = np.diff(yaw) / PERIOD
     s0 = m.states[0]
-    r_s0 = quat_to_mat(s0[2:6])
-    from analytic.sphericle.rotations import shell_chart
-    q0 = np.array([s0[0], s0[1], *shell_chart(r_s0), cart_chart(quat_to_mat(s0[6:10]))[2]])
-    k = kin.integrate_global(q0, m.u1u2[:, 0], m.u1u2[:, 1], PERIOD, params.shell_radius)
+    q0 = np.array([s0[0], s0[1], *shell_chart(quat_to_mat(s0[2:6])), yaw[0]])
+    k = kin.integrate_global(q0, m.u1u2[:, 0], u2, PERIOD, rho)
+    qc = kin.integrate_chart_held(q0, m.u1u2[:, 0], u2, PERIOD, rho)
     wall = time.perf_counter() - t0
     track = np.hypot(*(k["xy"] - m.states[:, :2]).T)
+    track_c = np.hypot(*(k["xy"] - (m.states[:, :2] - rho * (e3_h - e3_h[0]))).T)
     es = np.array([rotation_angle(r, quat_to_mat(q)) for r, q in zip(k["R_s"], m.states[:, 2:6])])
+    chart_err = max(rotation_angle(shell_rotation(*q[2:5]), r) for q, r in zip(qc, k["R_s"]))
+    chart_err_xy = float(np.abs(qc[:, :2] - k["xy"]).max())
     tilt = _cart_tilt(m.states)
-    rho = params.shell_radius
+    path_len = _path_length(m.states[:, :2])
+    floor = _rolling_rel(m, params) * path_len
     # quasi-static error bound: the kinematic model puts the cart at the bottom; a cart
     # tilted by tau displaces the contact point by rho*tau relative to the odometry
     # (exact in the planar case: x = int u1 dt + rho beta); the orientation error is the
@@ -603,15 +723,24 @@ def _scenario_kinematic(path, model, params, store=None):
     tol_r = 1.5 * tilt.max()
     ref, cand = "analytic:kinematic(u1,u2 measured)", "mujoco"
     out = [judge(NAME, "kinematic", ref, cand, "track_max_abs_m", track.max(), tol_x, wall,
-                 note=f"tol = 1.5 rho * max cart tilt ({tilt.max():.3g} rad), computed from the run but a "
-                      "physical bound: the kinematic model puts the cart at the bottom, a cart tilted by tau "
-                      "shifts the contact point by rho tau against the odometry (exact in planar motion, "
-                      "x = int u1 dt + rho beta); 1.5 covers the 3D coupling"),
+                 note=f"raw; tol = 1.5 rho * max cart tilt ({tilt.max():.3g} rad): the kinematic model puts the "
+                      "cart at the bottom, a tilted cart shifts the contact point by rho e3_h against the odometry "
+                      "(1.5: the tilt's maximum need not coincide with the error's)"),
+           judge(NAME, "kinematic", ref, "mujoco(tilt-corrected)", "track_max_abs_m", track_c.max(),
+                 FLOOR_FACTOR * floor, wall,
+                 note=f"MuJoCo contact point minus rho (e3_h(t) - e3_h(0)); tol = {FLOOR_FACTOR:g} x contact floor "
+                      f"(delta/rho x path length {path_len:.3f} m = {floor:.3g} m); a 1e-4 relative error in u1 "
+                      "gives 4.9e-5 m"),
            judge(NAME, "kinematic", ref, cand, "track_rms_m", _rms(track), None, wall),
            judge(NAME, "kinematic", ref, cand, "shell_orientation_max_rad", es.max(), tol_r, wall,
-                 note="tol = 1.5 * max cart tilt (computed from the run; physical bound: the "
-                      "shell orientation lags the odometry by the cart's tilt angle)"),
+                 note="tol = 1.5 * max cart tilt (physical bound: the shell orientation lags the odometry by the "
+                      "cart's tilt; the rolling holonomy of the offset path is not corrected)"),
            judge(NAME, "kinematic", ref, cand, "shell_orientation_rms_rad", _rms(es), None, wall),
+           judge(NAME, "kinematic", "analytic:kinematic(global)", "analytic:kinematic(chart, g1)",
+                 "chart_vs_global_orientation_max_rad", chart_err, 1e-8, wall,
+                 note=f"eq. 3 integrated in the (u, v, psi) chart with the derived g1, g2 against the quaternion "
+                      f"form, same inputs (|v| <= {np.abs(qc[:, 3]).max():.2f}); tol: DOP853 rtol 1e-10 over "
+                      f"{len(u)} restarts; xy difference {chart_err_xy:.1e} m"),
            judge(NAME, "kinematic", "mujoco", "mujoco", "cart_tilt_max_rad", tilt.max(), None, wall)]
     out += constraint_records("kinematic", m, params, wall)
     if store is not None:
@@ -622,28 +751,67 @@ def _scenario_kinematic(path, model, params, store=None):
 FREE_SWING_TILT = (0.3, 0.2, 0.0)   # initial cart roll, pitch, yaw [rad]
 
 
-def _scenario_free_swing(path, model, params, store=None):
+def _free_swing_energy_scale(params) -> float:
+    """Initial swing energy M_u g l (1 - cos roll cos pitch) of the free swing [J]."""
+    roll, pitch, _ = FREE_SWING_TILT
+    return params.cart_mass * params.gravity * params.pendulum_length * (1 - np.cos(roll) * np.cos(pitch))
+
+
+def _scenario_free_swing(path, model, params, store=None, analytic_params=None):
     n = int(round(5.0 / PERIOD))
     u = np.zeros((n, 2))
     q0 = mat_to_quat(cart_rotation(*FREE_SWING_TILT))
     t0 = time.perf_counter()
     m = run_mujoco(model, path, params, u, cart_quat0=q0)
     m2 = run_doubled(path, params, u, m.timestep, cart_quat0=q0)
-    a = dyn.simulate_zoh(params, m.states[0], u, PERIOD)
+    pa = analytic_params or params
+    a = dyn.simulate_zoh(pa, m.states[0], u, PERIOD)
     wall = time.perf_counter() - t0
-    e_an = np.array([dyn.energy(s, params) for s in a.states])
-    scale = params.cart_mass * params.gravity * params.pendulum_length * (1 - np.cos(0.3) * np.cos(0.2))
+    e_an = np.array([dyn.energy(s, pa) for s in a.states])
+    scale = _free_swing_energy_scale(params)
     drift_an = float(np.ptp(e_an) / scale)
     drift_mj = float(np.abs(m.energy - m.energy[0]).max() / scale)
     est_e = float(np.abs((m2.energy - m2.energy[0]) - (m.energy - m.energy[0])).max() / scale)
     damper_loss = float(params.side_slip_damping * np.sum(m.side_slip_rate[1:] ** 2) * m.timestep / scale)
     track = np.hypot(*(a.states[:, :2] - m.states[:, :2]).T)
-    out = [_rec("free_swing", "analytic:dynamic", "analytic:dynamic", "energy_rel_drift_analytic", drift_an, wall,
+    # sharp comparison of the two sides (the only run with a large cart roll, the one
+    # most sensitive to I_ux): against the Richardson-extrapolated MuJoCo result
+    mr = richardson_states(m, m2)
+    rel = _rolling_rel(m, params)
+    e_r = 2 * (m.energy - m.energy[0]) - (m2.energy - m2.energy[0])
+    drift_r = float(np.abs(e_r).max() / scale)
+    est_x = np.hypot(*(m2.states[:, :2] - m.states[:, :2]).T).max()
+    est_nu = np.abs(m2.states[:, 10:14] - m.states[:, 10:14])
+    est_s, est_u = _orientation_errors(m2.states, m.states)
+    es_r, eu_r = _orientation_errors(a.states, mr)
+    dnu_r = np.abs(a.states[:, 10:14] - mr[:, 10:14])
+    rot_u = float(np.sum([rotation_angle(quat_to_mat(p), quat_to_mat(q)) for p, q in
+                          zip(a.states[:-1, 6:10], a.states[1:, 6:10])]))
+    rot_s = float(np.sum([rotation_angle(quat_to_mat(p), quat_to_mat(q)) for p, q in
+                          zip(a.states[:-1, 2:6], a.states[1:, 2:6])]))
+    out_r = [
+        _rec_rich("free_swing", "track_max_abs_m", np.hypot(*(a.states[:, :2] - mr[:, :2]).T).max(), est_x,
+                  rel * _path_length(m.states[:, :2]), wall),
+        _rec_rich("free_swing", "shell_angvel_max_abs_rad_s", dnu_r[:, :2].max(), est_nu[:, :2].max(),
+                  rel * _variation(m.states[:, 10:12]), wall),
+        _rec_rich("free_swing", "cart_relrate_max_abs_rad_s", dnu_r[:, 2:].max(), est_nu[:, 2:].max(),
+                  rel * _variation(m.states[:, 12:14]), wall),
+        _rec_rich("free_swing", "shell_orientation_max_rad", es_r.max(), est_s.max(), rel * rot_s, wall),
+        _rec_rich("free_swing", "cart_orientation_max_rad", eu_r.max(), est_u.max(), rel * rot_u, wall,
+                  note="floor: rel x total cart rotation"),
+        judge(NAME, "free_swing", "mujoco", RICHARDSON, "energy_rel_drift_mujoco", drift_r,
+              RICHARDSON_EST_FACTOR * est_e + FLOOR_FACTOR * damper_loss, wall,
+              note=f"drift of 2 E(dt) - E(2dt); tol = {RICHARDSON_EST_FACTOR:g} x est {est_e:.3g} + "
+                   f"{FLOOR_FACTOR:g} x damper dissipation {damper_loss:.3g}: the extrapolated MuJoCo model conserves "
+                   "energy as the analytic one does (the raw record only shows first-order convergence)"),
+    ]
+    out = out_r + [_rec("free_swing", "analytic:dynamic", "analytic:dynamic", "energy_rel_drift_analytic", drift_an, wall,
                 note="max-min of T+V over 5 s / initial swing energy"),
            _rec_sd("free_swing", "mujoco", "mujoco", "energy_rel_drift_mujoco", drift_mj, est_e, damper_loss, wall,
                    note="max |E(t)-E(0)| over 5 s / initial swing energy; floor = damper dissipation "
                         "kv int w_ux^2 dt / swing energy"),
-           judge(NAME, "free_swing", "analytic:dynamic", "mujoco", "track_max_abs_m", track.max(), None, wall)]
+           judge(NAME, "free_swing", "analytic:dynamic", "mujoco", "track_max_abs_m", track.max(), None, wall,
+                 note="raw run (judged against the Richardson result instead)")]
     out += constraint_records("free_swing", m, params, wall)
     if store is not None:
         store["free_swing"] = dict(m=m, a=a, e_an=e_an)
@@ -685,9 +853,7 @@ def _paper_assumption(params):
     return params.replace(com_offset=0.0, cart_inertia=(0.0, 0.0, params.cart_inertia[2]))
 
 
-def _ptuple(params):
-    v = params.symbol_values()
-    return tuple(v[k] for k in PARAM_NAMES)
+_ptuple = dyn.param_tuple
 
 
 def errata(params: Params, n_states: int = 20, seed: int = 0) -> tuple[list[Erratum], list[CaseRecord]]:
@@ -701,6 +867,8 @@ def errata(params: Params, n_states: int = 20, seed: int = 0) -> tuple[list[Erra
     angles = rng.uniform(-1.4, 1.4, size=(n_states, 3))
     err_m = np.zeros((4, 4))
     err_m_full = np.zeros((4, 4))
+    err_m_iu = np.zeros((4, 4))          # h = 0 but our full diagonal I_u
+    P_iu = _ptuple(params.replace(com_offset=0.0))
     err_g = 0.0
     err_n: dict[str, list[float]] = {}
     diag_max = np.zeros((4, 4))
@@ -709,6 +877,8 @@ def errata(params: Params, n_states: int = 20, seed: int = 0) -> tuple[list[Erra
         r = cart_rotation(al, be, ga)
         mb, _, n2 = kane_at(r, np.zeros(4), P0)
         mbf, _, _ = kane_at(r, np.zeros(4), Pfull)
+        err_m_iu = np.maximum(err_m_iu, np.abs(kane_at(r, np.zeros(4), P_iu)[0] - paper.mbar_printed(
+            al, be, ga, ms, is_, mu, rho, iz)))
         mp = paper.mbar_printed(al, be, ga, ms, is_, mu, rho, iz)
         err_m = np.maximum(err_m, np.abs(mb - mp))
         err_m_full = np.maximum(err_m_full, np.abs(mbf - mp))
@@ -737,19 +907,27 @@ def errata(params: Params, n_states: int = 20, seed: int = 0) -> tuple[list[Erra
             "agrees" if ok else "erratum",
             f"max |derived - printed| = {err_m[i, j]:.2e} kg m^2 at {n_states} seeded random (alpha,beta,gamma); "
             f"with our full I_u and h={params.com_offset:g} m the difference is {err_m_full[i, j]:.3g}")
+    iu_entries = [nm for (i, j), nm in names.items() if err_m_iu[i, j] > tol]
     row("M-bar: cart inertia", "only I_uz appears; M33 = M_u rho^2",
         "M33 = M_u (rho-h)^2 + I_uy; I_ux, I_uy enter M11, M12, M13, M22, M23",
-        "erratum",
+        "erratum" if iu_entries and err_m.max() <= tol else "agrees",
         "the printed M-bar matches the derivation exactly only with I_ux = I_uy = 0 (and h = 0), although "
-        "sec. 3 states a general diagonal I_u; e.g. M33 lacks I_uy = "
-        f"{params.cart_inertia[1]:g} kg m^2 (compare M_u rho^2 = {mu * rho ** 2:g})")
+        f"sec. 3 states a general diagonal I_u: with h = 0 and our I_u, entries {', '.join(iu_entries)} differ "
+        f"(max {err_m_iu.max():.3g} kg m^2 = I_uy {params.cart_inertia[1]:g} in M33; compare M_u rho^2 = "
+        f"{mu * rho ** 2:g})")
     row("gravity n''", "g rho M_u [s6 c7, s7, c6 s7 c8 - s6 s8, 0]", "same with rho -> rho - h",
         "agrees" if err_g <= 1e-12 * mu * g * rho else "erratum",
         f"max difference {err_g:.2e} N m (h = 0)")
+    # middle expression -M_u g (k . r_u), k . r_u = rho - rho c6 c7, against the final one
+    v_mid = np.array([-mu * g * (rho - rho * np.cos(a_) * np.cos(b_)) for a_, b_, _ in angles])
+    v_fin = np.array([-mu * g * rho * np.cos(a_) * np.cos(b_) for a_, b_, _ in angles])
+    v_spread = float(np.ptp(v_mid - v_fin))
     row("potential V(q)", "V = -M_u g (k . r_u) = -M_u g rho c6 c7",
-        "V = +M_u g (k . r_u) = const - M_u g (rho-h) c6 c7", "ocr-noise",
-        "the final expression is right up to a constant; the sign of the middle term is inconsistent "
-        "with it (k . r_u = rho - rho c6 c7); n'' printed agrees with +M_u g k.r_u")
+        "V = +M_u g (k . r_u) = const - M_u g (rho-h) c6 c7",
+        "erratum" if v_spread > 1e-9 * mu * g * rho else "agrees",
+        f"typo in the middle term: -M_u g k.r_u and the final expression differ by a non-constant "
+        f"(spread {v_spread:.3g} J over the random states; k . r_u = rho - rho c6 c7); the final expression and "
+        "n'' are right (n'' printed agrees with +M_u g k.r_u); the sign could also be dropped in the OCR")
     for key in sorted(err_n):
         e = err_n[key]
         best = int(np.argmin(e))
@@ -769,40 +947,59 @@ def errata(params: Params, n_states: int = 20, seed: int = 0) -> tuple[list[Erra
     q = rng.uniform(-1.2, 1.2, size=(n_states, 6))
     viol_p = max(np.abs(kin.constraint_matrix(qq, rho) @ paper.g1_printed(qq, rho)).max() for qq in q)
     viol_d = max(np.abs(kin.constraint_matrix(qq, rho) @ kin.input_fields(qq, rho)[0]).max() for qq in q)
-    row("eq. 3 g1, 4th entry (v')", "-sin(theta+psi) / (rho cos v)", "-sin(theta+psi) / rho", "erratum",
+    row("eq. 3 g1, 4th entry (v')", "-sin(theta+psi) / (rho cos v)", "-sin(theta+psi) / rho",
+        "erratum" if viol_p > 1e-6 and viol_d < 1e-12 else "agrees",
         f"with the printed entry the paper's own constraints are violated: max |A g1| = {viol_p:.3g} m/s per "
         f"m/s of u1 at random q; derived: {viol_d:.1e} (v' = cos psi w_sx - sin psi w_sy from J_s^-1). "
         "Could be OCR repeating the denominator; the formula as read is wrong", source="sec. 2")
-    row("eq. 2 J_s", "J_s printed", "composition rule on eq. 1", "agrees",
-        "entry-wise equal; central differences of (dR_s/dt) R_s^T of eq. 1 agree to 1e-9 (tests)", source="sec. 2")
+    err_js, err_ju = _jacobian_errors(q)
+    row("eq. 2 J_s", "J_s printed", "composition rule on eq. 1", "agrees" if err_js < 1e-8 else "erratum",
+        f"central differences of (dR_s/dq) R_s^T of eq. 1 against the printed J_s: max {err_js:.1e} at "
+        f"{len(q)} random q (difference step 1e-6)", source="sec. 2")
     row("eq. 3 g2", "[0, 0, 0, 0, 1] (5 entries)", "[0, 0, 0, 0, 0, 1]", "ocr-noise",
         "q has 6 entries; theta' = u2 is the only effect of u2", source="sec. 2")
     row("eq. 12 J_u", "[[1,0,s_b],[0,c_a,-s_a c_b],[0,s_a,c_a c_b]]", "composition rule on R_x R_y R_z",
-        "agrees", "entry-wise equal at random angles (tests)", source="sec. 3")
+        "agrees" if err_ju < 1e-8 else "erratum",
+        f"central differences of (dR_u/dq) R_u^T against the printed J_u: max {err_ju:.1e} at {len(q)} random "
+        "angles", source="sec. 3")
     # linearization and inputs
-    a0, b0 = lin.full_linearization(pp)
+    # the paper's input convention (independent of the MJCF's sign choice): u_f forward
+    # (+x_cart, Fbar_31 = -rho) and, for the F-bar row, the print's +rho
+    a0, b0 = lin.full_linearization(pp.replace(input_map=((-rho, 0.0), (0.0, 1.0))))
+    _, b_plus = lin.full_linearization(pp.replace(input_map=((rho, 0.0), (0.0, 1.0))))
     ap, bp = paper.linear_printed(ms, is_, mu, rho, iz, g)
+    err_b_minus = float(np.abs(b0[:, 0] - bp[:, 0]).max())
+    err_b_plus = float(np.abs(b_plus[:, 0] - bp[:, 0]).max())
     row("linearized A (12x12)", "sec. 3.2 (garbled; our reading in paper.linear_printed)",
         "route B at x = 0, h = 0, I_uy = 0", "agrees" if np.abs(a0 - ap).max() < 1e-9 else "erratum",
         f"max entry difference {np.abs(a0 - ap).max():.2e}; with our h and I_uy the nu rows change "
-        "(h couples nu2 and nu3 through Mbar(0))", source="sec. 3.2")
+        "(h couples nu2 and nu3 through Mbar(0)); the OCR of A shows an extra all-zero row in its upper "
+        "block (13 rows): read as layout noise, the 12 x 12 reading above is the one consistent with S(0) nu", source="sec. 3.2")
     row("linearized B", "nu3' = -u_f/(M_u rho), nu4' = u_tau/I_uz",
         "Mbar(0)^-1 Fbar with Fbar_31 = -rho (u_f forward = +x_cart)",
         "agrees" if np.abs(b0 - bp).max() < 1e-9 else "erratum",
         f"max entry difference {np.abs(b0 - bp).max():.2e}", source="sec. 3.2")
     row("F-bar sign of u_f", "Fbar = [0 0 rho 0; 0 0 0 1]^T", "Fbar_31 = -rho for u_f forward",
-        "erratum",
+        "erratum" if err_b_plus > 1e-9 and err_b_minus < 1e-9 else "agrees",
         "with nu3 = w_uy, a cart driving forward (+x_cart, the unicycle direction of sec. 2) has "
-        "w_uy < 0; the print's own linear B (-1/(M_u rho)) is Mbar(0)^-1 Fbar only with -rho: the print "
-        "is internally inconsistent", source="sec. 3")
+        "w_uy < 0; the print's own linear B (-1/(M_u rho)) is Mbar(0)^-1 Fbar only with -rho "
+        f"(max |B_derived - B_printed| of the u_f column: {err_b_minus:.2e} with -rho, {err_b_plus:.3g} with the "
+        "printed +rho): the print is internally inconsistent", source="sec. 3")
     rank = lin.controllability_rank(params)
     rank0 = lin.controllability_rank(pp)
     row("rank [B AB ... A^11 B]", "6", f"{rank} (our parameters), {rank0} (h=0, I_uy=0)",
         "agrees" if rank == 6 and rank0 == 6 else "erratum",
         "exact rank with rational parameters (sympy); the uncontrollable part at x = 0 is the lateral "
         "roll subsystem (alpha, nu1, y, v), psi, and x - rho u", source="sec. 3.2")
+    alpha_rate = a0[2] - a0[6]          # d/dt (x_3 - x_7) = d/dt (u - beta) in the 12-state A
+    e11, e12 = -np.eye(12)[10], -np.eye(12)[11]
+    xi4_derived = np.abs(alpha_rate - e11).max() < 1e-12
+    xi4_printed = np.abs(alpha_rate - e12).max() < 1e-12
     row("xi_4 of eq. 18", "xi_4 = -x_12", "xi_4 = -x_11 (alpha' = u' - beta' = nu2 - (nu2 + nu3) = -nu3)",
-        "erratum", "x_12 = nu4 = w_uz is the turn rate; d/dt (x_3 - x_7) = -x_11", source="sec. 3.2")
+        "erratum" if xi4_derived and not xi4_printed else "agrees",
+        f"x_12 = nu4 = w_uz is the turn rate; the rows of the 12-state A give d/dt (x_3 - x_7) = -x_11 "
+        f"(max |row - (-e_11)| {np.abs(alpha_rate - e11).max():.1e}, against -e_12: {np.abs(alpha_rate - e12).max():.1g}); "
+        "possibly an OCR misread of the digit (11 -> 12)", source="sec. 3.2")
     al_, bl_ = lin.longitudinal_numeric(params, mu_theta=0.7, kind="acc")
     alp, blp = paper.longitudinal_printed(ms, is_, mu, rho, params.com_offset, params.cart_inertia[1], g, 0.7)
     row("eq. 18 H and A31, A32", "H = M_s rho^2 + M_u h^2 + I_s + I_uy; -+M_u (rho-h) g / H",
@@ -810,11 +1007,14 @@ def errata(params: Params, n_states: int = 20, seed: int = 0) -> tuple[list[Erra
         "agrees" if abs(al_[2, 0] - alp[2, 0]) < 1e-12 * abs(alp[2, 0]) else "erratum",
         f"A31 derived {al_[2, 0]:.6g}, printed {alp[2, 0]:.6g} 1/s^2; A32 {al_[2, 1]:.6g} vs {alp[2, 1]:.6g}",
         source="sec. 3.2 eq. 18")
-    row("eq. 18 A33 (friction)", "+mu_theta / H", "-mu_theta / H", "erratum",
+    row("eq. 18 A33 (friction)", "+mu_theta / H", "-mu_theta / H",
+        "erratum" if abs(al_[2, 2] - alp[2, 2]) > 1e-9 * abs(alp[2, 2]) else "agrees",
         f"a dissipative torque -mu_theta theta' gives -mu_theta/H (derived {al_[2, 2]:.4g} vs printed "
-        f"{alp[2, 2]:.4g} at mu_theta = 0.7); the printed sign makes the friction anti-damping",
+        f"{alp[2, 2]:.4g} at mu_theta = 0.7); the printed sign makes the friction anti-damping (or the OCR "
+        "dropped a minus sign)",
         source="sec. 3.2 eq. 18")
-    row("eq. 18 B3", "-(M_u h (rho-h) + I_uy) / H", "(I_uy - M_u h (rho-h)) / H", "erratum",
+    row("eq. 18 B3", "-(M_u h (rho-h) + I_uy) / H", "(I_uy - M_u h (rho-h)) / H",
+        "erratum" if abs(bl_[2, 0] - blp[2, 0]) > 1e-9 * abs(blp[2, 0]) else "agrees",
         f"derived {bl_[2, 0]:.5g}, printed {blp[2, 0]:.5g}; the reaction of the cart's own spin inertia on "
         "the shell opposes the cart's absolute rotation b' = th' - al', so I_uy enters with +; "
         "cross-checked against the 12-state linearization (tests)", source="sec. 3.2 eq. 18")
@@ -842,6 +1042,34 @@ def errata(params: Params, n_states: int = 20, seed: int = 0) -> tuple[list[Erra
     return rows, cases
 
 
+def _angular_jacobian(rot, angles, eps: float = 1e-6) -> np.ndarray:
+    """Columns: world angular velocity per unit rate of each angle, (dR/dq_k) R^T (central differences)."""
+    r = rot(*angles)
+    cols = []
+    for k in range(3):
+        d = np.zeros(3)
+        d[k] = eps
+        w = (rot(*(angles + d)) - rot(*(angles - d))) / (2 * eps) @ r.T
+        cols.append([w[2, 1], w[0, 2], w[1, 0]])
+    return np.array(cols).T
+
+
+def _jacobian_errors(qs) -> tuple[float, float]:
+    """Max deviation of the printed J_s (eq. 2, = kin.shell_jacobian) and J_u (eq. 12)
+    from the angular velocity of the charts, at the configurations ``qs`` (rows of 6:
+    x, y, u, v, psi, theta; the last three also serve as alpha, beta, gamma)."""
+    from analytic.sphericle.rotations import shell_rotation
+    e_s = e_u = 0.0
+    for q in qs:
+        u, v, psi = q[2:5]
+        e_s = max(e_s, np.abs(_angular_jacobian(shell_rotation, q[2:5]) - kin.shell_jacobian(u, v, psi)).max())
+        al, be, _ = q[3:6]
+        ju = np.array([[1, 0, np.sin(be)], [0, np.cos(al), -np.sin(al) * np.cos(be)],
+                       [0, np.sin(al), np.cos(al) * np.cos(be)]])
+        e_u = max(e_u, np.abs(_angular_jacobian(cart_rotation, q[3:6]) - ju).max())
+    return float(e_s), float(e_u)
+
+
 def _same_expression(e1, e2, seed: int) -> bool:
     """Numeric identity check of two sympy expressions at seeded random positive values."""
     rng = np.random.default_rng(seed)
@@ -855,41 +1083,14 @@ def _same_expression(e1, e2, seed: int) -> bool:
 
 
 def _printed_n_energy_drift(params: Params) -> float:
-    """Relative energy drift of a free swing whose n' has the squared terms removed
-    (the print's N_i(j,j) = 0) - evidence for the N_i(j,j) erratum."""
-    from scipy.integrate import solve_ivp
-    from analytic.sphericle.derivation import kane_functions
-    from analytic.sphericle.rotations import quat_rate_world
-    f = kane_functions()
-    p = _ptuple(params)
-    rho = params.shell_radius
-
-    def rhs(t, s):
-        r = quat_to_mat(s[6:10])
-        r9 = r.ravel()
-        nu = s[10:14]
-        n1 = np.asarray(f["n1"](r9, nu, p), float).ravel()
-        # remove the squared terms: n1(nu) - sum_j n1(nu_j e_j)
-        for j in range(4):
-            e = np.zeros(4)
-            e[j] = nu[j]
-            n1 = n1 - np.asarray(f["n1"](r9, e, p), float).ravel()
-        mb = np.asarray(f["mbar"](r9, p), float)
-        nud = np.linalg.solve(mb, -n1 - np.asarray(f["n2"](r9, p), float).ravel())
-        w_s = np.array([nu[0], nu[1], 0.0])
-        out = np.empty(14)
-        out[0], out[1] = rho * nu[1], -rho * nu[0]
-        out[2:6] = quat_rate_world(s[2:6], w_s)
-        out[6:10] = quat_rate_world(s[6:10], w_s + nu[2] * r[:, 1] + nu[3] * r[:, 2])
-        out[10:14] = nud
-        return out
-
+    """Relative energy drift of a 3-s free swing of the model with the print's
+    N_i(j,j) = 0 (no nu_j^2 terms; ``simulate_zoh(printed_n=True)``) - evidence for the
+    N_i(j,j) erratum."""
     s0 = dyn.rest_state()
     s0[6:10] = mat_to_quat(cart_rotation(*FREE_SWING_TILT))
-    sol = solve_ivp(rhs, (0, 3.0), s0, method="DOP853", rtol=1e-10, atol=1e-12, t_eval=np.linspace(0, 3, 61))
-    e = np.array([dyn.energy(s, params) for s in sol.y.T])
-    scale = params.cart_mass * params.gravity * params.pendulum_length * (1 - np.cos(0.3) * np.cos(0.2))
-    return float(np.abs(e - e[0]).max() / scale)
+    tr = dyn.simulate_zoh(params, s0, np.zeros((60, 2)), 0.05, printed_n=True)
+    e = np.array([dyn.energy(s, params) for s in tr.states])
+    return float(np.abs(e - e[0]).max() / _free_swing_energy_scale(params))
 
 
 # ----------------------------------------------------------------------------
@@ -999,6 +1200,19 @@ def _markdown(cases, rows, figs, params, path) -> str:
         lines += [f"Turning scenario: the floor tracks agree to {track.value:.2g} m over 8 s "
                   f"({'meets' if track.passed else 'MISSES'} the 1e-4 m aim); the difference is first order "
                   f"in the MuJoCo timestep (slope {order.value:.2f}), i.e. integrator error, not modelling.", ""]
+    rich = [c for c in cases if c.candidate == RICHARDSON]
+    chart = by.get(("turning", "analytic:dynamic", "analytic:dynamic", "chart_v_max_abs_rad"))
+    if rich:
+        worst = max(rich, key=lambda c: c.value / c.tolerance)
+        lines += [f"Sharp check: the analytic model against the dt -> 0 (Richardson) extrapolation 2 MuJoCo(dt) - "
+                  f"MuJoCo(2 dt), tolerance 0.1 x step-doubling estimate + 1.5 x contact floor: "
+                  f"{sum(c.passed for c in rich)}/{len(rich)} records pass, the closest "
+                  f"{worst.scenario}/{worst.metric} at {worst.value / worst.tolerance:.2f} of its tolerance. The "
+                  "step-doubling records (candidate mujoco) only check MuJoCo's first-order self-consistency: a "
+                  "model error of up to ~0.5 c dt hides in them.", ""]
+    if chart is not None:
+        lines += [f"The turning run's contact point passes the (u, v, psi) chart pole: max |v| = {chart.value:.6f} rad "
+                  "(pi/2 = 1.570796).", ""]
     lines += [
              "| scenario | reference | candidate | metric | value | tolerance | pass | note |",
              "|---|---|---|---|---|---|---|---|"]

@@ -3,8 +3,8 @@
   instead of 1.0 kg (thin-shell inertia 2/3 M_s rho^2 = 0.083333 kg m^2); cart unchanged (2 kg,
   same inertia) with its COM 0.15 m below the centre (h = 0.10 m); drive gear -rho = -0.25;
   shell body starts resting at z = rho = 0.25 m; wheel decoration moved to the new inner surface.
-  (copied from ../sphericle.xml; only the numbers named here differ; the
-  parameter comments below are the default model's)
+  (copied from ../sphericle.xml; only the numbers named here differ; the parameter
+  list below is this variant's, the measured numbers quoted are the default model's)
 
   The Sphericle: a spherical shell rolling on the floor, driven by an inner
   differential-drive cart whose wheels roll on the shell's inner surface.
@@ -13,15 +13,15 @@
   Sphericle" (seed ../shared/seeds/000_518049a276f27174.txt; kinematics
   eqs. 1-3, dynamics sec. 3, linearized longitudinal model eq. 18). The paper
   gives NO numbers: every physical number below is OUR OWN plausible choice
-  (a 30 cm lab ball with a 2 kg cart), not the paper's.
+  (a 50 cm ball with a 2 kg cart), not the paper's.
 
   Parameter set (ours), SI units, radians:
-    shell radius        rho  = 0.15 m            (geom "shell_surface" size)
-    shell mass          M_s  = 1.0 kg            (shell <inertial> mass)
-    shell inertia       I_s  = 2/3 M_s rho^2 = 0.015 kg m^2 (thin shell, paper sec. 3)
+    shell radius        rho  = 0.25 m            (geom "shell_surface" size; VARIANT)
+    shell mass          M_s  = 2.0 kg            (shell <inertial> mass; VARIANT)
+    shell inertia       I_s  = 2/3 M_s rho^2 = 0.083333 kg m^2 (thin shell, paper sec. 3)
     cart mass           M_u  = 2.0 kg            (cart <inertial> mass)
-    cart COM offset     h    = 0.05 m from the shell surface along the radius,
-                        i.e. the COM lies rho - h = 0.10 m below the shell centre
+    cart COM offset     h    = 0.10 m from the shell surface along the radius (VARIANT),
+                        i.e. the COM lies rho - h = 0.15 m below the shell centre
                         (cart <inertial> pos; paper's eq. 18 uses h, sec. 3.1 uses h = 0)
     cart inertia        I_u  = diag(0.0030, 0.0049, 0.0067) kg m^2 about the COM, in the
                         cart frame (x forward, y wheel axle, z radial, pointing to the
@@ -52,19 +52,28 @@
     integrated implicitly by the implicitfast integrator (unconditionally
     stable). Residual side-slip rate ~ (lateral torque)/kv, measured < 1e-6
     rad/s; the harness reports it. It is NOT a drive input.
+    Caveat of this device: the damper's torque lives in w_ux, and implicitfast's
+    implicit damping enters the velocity update but not the contact solve. A
+    release from rest with a lateral load (w_ux = 0, damper torque 0) therefore
+    under-estimates the floor friction for ~10 steps (contact slip 7.3e-4 m/s);
+    the harness starts every run with the damper preloaded at its steady rate
+    w_ux = -tau/kv (~6e-7 rad/s), which removes it (notes/sphericle.md).
   * Drive: the wheels' forward force u_f and turning torque u_tau act between
     shell and cart. Their net effect on the pair is a torque about the cart's
     axle (y) of -rho*u_f (the tangential wheel force u_f at the contact point
     rho below the centre; the force itself passes into the ball joint) and a
     torque u_tau about the cart's radial axis (z):
-      drive_forward: ctrl = u_f  [N],   gear (0, -rho, 0): positive = forward (+x_cart)
+      drive_forward: ctrl = u_f  [N],   gear (0, -rho, 0) = (0, -0.25, 0): positive = forward (+x_cart)
       drive_turn:    ctrl = u_tau [N m], gear (0, 0, 1):   positive = turn left (+z_cart)
     Wheel motor mapping (not simulated separately): with wheel torques
     tau_R, tau_L, u_f = (tau_R + tau_L)/r_w and u_tau = (tau_R - tau_L) b/(2 r_w).
   Timestep 1e-4 s: implicitfast is first order and the floor track error
   against the analytic model is ~0.69 m/s * dt over 8 s of the turning scenario,
   so 1e-4 s meets the 1e-4 m aim (see notes/sphericle.md); solref timeconst
-  2 ms stays >= 2 dt for every timestep of the convergence study (<= 1e-3 s).
+  2 ms stays >= 2 dt for every timestep of the convergence study (<= 1e-3 s) and
+  >= 4 dt (required by the loader: the step-doubled run at 2 dt must not be
+  clamped). The drive gears must be (0, +-rho, 0) and (0, 0, +-1): ctrl is then
+  exactly (u_f, u_tau) of the paper's F-bar (the loader refuses other gears).
   Note: the paper's F-bar = [0 0 rho 0; 0 0 0 1]^T has the opposite sign on
   u_f for this (forward = +x_cart) convention; see the errata table.
 -->

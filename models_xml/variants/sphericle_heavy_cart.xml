@@ -2,8 +2,8 @@
   VARIANT heavy_cart: cart mass M_u = 4.0 kg instead of 2.0 kg (box inertia scaled with it to
   diag(0.0060, 0.0097, 0.0133) kg m^2) and COM offset h = 0.03 m instead of 0.05 m (COM 0.12 m
   below the shell centre instead of 0.10 m): the cart is 4x the shell mass and a longer pendulum.
-  (copied from ../sphericle.xml; only the numbers named here differ; the
-  parameter comments below are the default model's)
+  (copied from ../sphericle.xml; only the numbers named here differ; the parameter
+  list below is this variant's, the measured numbers quoted are the default model's)
 
   The Sphericle: a spherical shell rolling on the floor, driven by an inner
   differential-drive cart whose wheels roll on the shell's inner surface.
@@ -12,19 +12,19 @@
   Sphericle" (seed ../shared/seeds/000_518049a276f27174.txt; kinematics
   eqs. 1-3, dynamics sec. 3, linearized longitudinal model eq. 18). The paper
   gives NO numbers: every physical number below is OUR OWN plausible choice
-  (a 30 cm lab ball with a 2 kg cart), not the paper's.
+  (a 30 cm lab ball with a 4 kg cart), not the paper's.
 
   Parameter set (ours), SI units, radians:
     shell radius        rho  = 0.15 m            (geom "shell_surface" size)
     shell mass          M_s  = 1.0 kg            (shell <inertial> mass)
     shell inertia       I_s  = 2/3 M_s rho^2 = 0.015 kg m^2 (thin shell, paper sec. 3)
-    cart mass           M_u  = 2.0 kg            (cart <inertial> mass)
-    cart COM offset     h    = 0.05 m from the shell surface along the radius,
-                        i.e. the COM lies rho - h = 0.10 m below the shell centre
+    cart mass           M_u  = 4.0 kg            (cart <inertial> mass; VARIANT, default 2.0)
+    cart COM offset     h    = 0.03 m from the shell surface along the radius (VARIANT),
+                        i.e. the COM lies rho - h = 0.12 m below the shell centre
                         (cart <inertial> pos; paper's eq. 18 uses h, sec. 3.1 uses h = 0)
-    cart inertia        I_u  = diag(0.0030, 0.0049, 0.0067) kg m^2 about the COM, in the
+    cart inertia        I_u  = diag(0.0060, 0.0097, 0.0133) kg m^2 (VARIANT) about the COM, in the
                         cart frame (x forward, y wheel axle, z radial, pointing to the
-                        shell centre) - a 0.16 x 0.12 x 0.06 m box of 2 kg
+                        shell centre) - a 0.16 x 0.12 x 0.06 m box of 4 kg
     wheel radius        r_w  = 0.03 m, track b = 0.10 m (decoration geoms "wheel_left",
                         "wheel_right"; massless: the wheels only define the mechanism)
 
@@ -51,6 +51,12 @@
     integrated implicitly by the implicitfast integrator (unconditionally
     stable). Residual side-slip rate ~ (lateral torque)/kv, measured < 1e-6
     rad/s; the harness reports it. It is NOT a drive input.
+    Caveat of this device: the damper's torque lives in w_ux, and implicitfast's
+    implicit damping enters the velocity update but not the contact solve. A
+    release from rest with a lateral load (w_ux = 0, damper torque 0) therefore
+    under-estimates the floor friction for ~10 steps (contact slip 7.3e-4 m/s);
+    the harness starts every run with the damper preloaded at its steady rate
+    w_ux = -tau/kv (~6e-7 rad/s), which removes it (notes/sphericle.md).
   * Drive: the wheels' forward force u_f and turning torque u_tau act between
     shell and cart. Their net effect on the pair is a torque about the cart's
     axle (y) of -rho*u_f (the tangential wheel force u_f at the contact point
@@ -63,7 +69,10 @@
   Timestep 1e-4 s: implicitfast is first order and the floor track error
   against the analytic model is ~0.69 m/s * dt over 8 s of the turning scenario,
   so 1e-4 s meets the 1e-4 m aim (see notes/sphericle.md); solref timeconst
-  2 ms stays >= 2 dt for every timestep of the convergence study (<= 1e-3 s).
+  2 ms stays >= 2 dt for every timestep of the convergence study (<= 1e-3 s) and
+  >= 4 dt (required by the loader: the step-doubled run at 2 dt must not be
+  clamped). The drive gears must be (0, +-rho, 0) and (0, 0, +-1): ctrl is then
+  exactly (u_f, u_tau) of the paper's F-bar (the loader refuses other gears).
   Note: the paper's F-bar = [0 0 rho 0; 0 0 0 1]^T has the opposite sign on
   u_f for this (forward = +x_cart) convention; see the errata table.
 -->
