@@ -92,12 +92,8 @@ def krylov_rank_exact(a: sp.Matrix, b: sp.Matrix) -> int:
 
 
 def observability_rank_exact(a: sp.Matrix, c: sp.Matrix) -> int:
-    n = a.shape[0]
-    rows, cur = [c], c
-    for _ in range(n - 1):
-        cur = cur * a
-        rows.append(cur)
-    return sp.Matrix.vstack(*rows).rank()
+    """Rank of [C; CA; ...]: by duality, the controllability rank of (A^T, C^T)."""
+    return krylov_rank_exact(a.T, c.T)
 
 
 @lru_cache(maxsize=None)

@@ -24,13 +24,26 @@ def _floor(v: np.ndarray) -> np.ndarray:
     return np.maximum(np.abs(v), 1e-16)
 
 
-def _diff_panel(ax, traj, key, pairs, ylabel):
+def _diff_panel(ax, traj, pairs, title, extra=None):
+    """|ball position difference| of each (reference, candidate) pair, log scale, paper's line."""
     for ref, cand, label, style in pairs:
         if ref in traj and cand in traj:
-            ax.semilogy(traj[ref].time, _floor(traj[cand][key] - traj[ref][key]), label=label, **style)
-    ax.set_ylabel(ylabel)
+            ax.semilogy(traj[ref].time, _floor(traj[cand]["ball_position"] - traj[ref]["ball_position"]),
+                        label=label, **style)
+    if extra is not None:
+        extra(ax)
+    ax.axhline(PAPER_POSITION_FIGURE, color="k", ls="--", lw=1, label="paper: 2e-8 m")
+    ax.set_ylabel("|ball position difference| [m]")
     ax.set_xlabel("time [s]")
+    ax.set_title(title)
     ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+
+
+def _save(fig, out: Path, name: str) -> str:
+    fig.savefig(out / name, dpi=110)
+    plt.close(fig)
+    return name
 
 
 def _formulation_envelope(traj, key):
@@ -61,17 +74,13 @@ def figure_open_loop(traj: dict, out: Path) -> str:
              ("analytic_C", "mujoco_contact", "MuJoCo contact - analytic C", dict(color="tab:green")),
              ("analytic_excess", "mujoco_excess", "excess: MuJoCo - analytic", dict(color="tab:orange")),
              ("analytic_C", "analytic_C_ode45", "ode45 settings - tight", dict(color="tab:purple"))]
-    _diff_panel(b, traj, "ball_position", pairs, "|ball position difference| [m]")
     env = _formulation_envelope(traj, "ball_position")
-    if env is not None:
-        b.semilogy(ref.time, _floor(env), color="0.5", label="max over A,B,D,E,F - C")
-    b.axhline(PAPER_POSITION_FIGURE, color="k", ls="--", lw=1, label="paper: 2e-8 m")
-    b.set_title("B) ball location difference")
-    b.legend(fontsize=8, loc="lower right")
-    path = out / "fig2_open_loop.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path.name
+
+    def envelope(ax):
+        if env is not None:
+            ax.semilogy(ref.time, _floor(env), color="0.5", label="max over A,B,D,E,F - C")
+    _diff_panel(b, traj, pairs, "B) ball location difference", envelope)
+    return _save(fig, out, "fig2_open_loop.png")
 
 
 def figure_closed_loop(traj: dict, out: Path) -> str:
@@ -93,14 +102,8 @@ def figure_closed_loop(traj: dict, out: Path) -> str:
     pairs = [("analytic_C", "mujoco_planar", "MuJoCo planar - analytic C", dict(color="tab:blue")),
              ("analytic_C", "mujoco_contact", "MuJoCo contact - analytic C", dict(color="tab:green")),
              ("analytic_excess", "mujoco_excess", "excess: MuJoCo - analytic", dict(color="tab:orange"))]
-    _diff_panel(c, traj, "ball_position", pairs, "|ball position difference| [m]")
-    c.axhline(PAPER_POSITION_FIGURE, color="k", ls="--", lw=1, label="2e-8 m")
-    c.set_title("C) ball location difference")
-    c.legend(fontsize=8, loc="lower right")
-    path = out / "fig3_closed_loop.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path.name
+    _diff_panel(c, traj, pairs, "C) ball location difference")
+    return _save(fig, out, "fig3_closed_loop.png")
 
 
 def figure_convergence(points, orders, out: Path) -> str:
@@ -118,7 +121,4 @@ def figure_convergence(points, orders, out: Path) -> str:
     ax.set_title("planar twin: convergence in the timestep (open loop, 4 ms hold)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    path = out / "convergence.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path.name
+    return _save(fig, out, "convergence.png")
