@@ -14,7 +14,8 @@ integrator is restarted there with the new held value.  Two steppers:
 
 The law is a callable ``law(k, t, x) -> u`` evaluated once per period at its
 start (open-loop laws ignore ``x``; the caller samples them as it likes).
-Pure numerics: numpy and scipy only.
+Pure numerics: numpy and scipy only (scipy is imported by the adaptive stepper when it
+first runs, so that importing this module stays cheap).
 """
 from __future__ import annotations
 
@@ -23,7 +24,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy.integrate import ode
 
 
 class IntegrationError(RuntimeError):
@@ -152,6 +152,7 @@ def _rk4_period(rhs, period, substeps, args):
 
 
 def _adaptive_period(rhs, period, s: Adaptive, args, restart: bool = False):
+    from scipy.integrate import ode     # here, not at import: the compiled backend never needs it
     later = min(period, s.max_step) if s.max_step else period
     calls = [0]
 

@@ -7,7 +7,6 @@ import mujoco
 import numpy as np
 
 from .core.contract import AnimationSpec, Headline, SectionText
-from .core.figures import floor, new_figure, save
 from .core.mjcf import load_model
 from .core.resources import display_path
 
@@ -19,6 +18,7 @@ def _diff(ref, cand, obs) -> np.ndarray:
 
 def figures(system, result, out_dir: Path) -> list[str]:
     """Per scenario: each compared observable's difference to the analytic model, log scale."""
+    from .core.figures import floor, new_figure, save     # matplotlib: only when figures are drawn
     names = []
     for sc, res in result.scenarios.items():
         ref = res.runs["analytic"]

@@ -29,10 +29,8 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-import sympy as sp
 
 from . import generated
-from . import symbolic as S
 
 N_Q = 5
 ALPHA = 200.0      # Baumgarte rate, 1/s (both constraint-error poles at -alpha)
@@ -40,7 +38,12 @@ ALPHA = 200.0      # Baumgarte rate, 1/s (both constraint-error poles at -alpha)
 
 @lru_cache(maxsize=None)
 def derive():
-    """Symbolic q, q' (5,), G (3x5), G'q' (3,), the world ball centre P (2,) and normal n_world (2,)."""
+    """Symbolic q, q' (5,), G (3x5), G'q' (3,), the world ball centre P (2,) and normal n_world (2,).
+
+    sympy is imported here (a cache miss of :mod:`.generated` only), not with the module."""
+    import sympy as sp
+
+    from . import symbolic as S
     k = S.kinematics()
     x, z, phi = sp.symbols("x_b z_b phi_b", real=True)
     xd, zd, phid = sp.symbols("x_b_dot z_b_dot phi_b_dot", real=True)

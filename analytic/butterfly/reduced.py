@@ -24,10 +24,11 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-import sympy as sp
 
 from . import generated
-from . import symbolic as S
+
+# sympy and :mod:`.symbolic` are imported by the derivation functions, which run on a cache
+# miss only (:mod:`.generated`): a warm start computes with the cached code without them.
 
 VARIANTS = ("centre", "outline")
 
@@ -37,6 +38,9 @@ def derive(variant: str = "centre"):
     """Symbolic M (2x2), h (2,), kinetic and potential energy for a rolling-term variant."""
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {VARIANTS}")
+    import sympy as sp
+
+    from . import symbolic as S
     k = S.kinematics()
     q = sp.Matrix([S.th, S.be])
     qd = sp.Matrix([S.thd, S.bed])
@@ -63,6 +67,9 @@ def derive(variant: str = "centre"):
 def output_exprs(variant: str = "centre"):
     """The sympy expressions behind :func:`compiled`: ``([M00, M01, M11, h0, h1], [P_x, P_z,
     omega_b, energy, a_x_conv, a_z_conv, J00, J01, J10, J11, n_x, n_z])``."""
+    import sympy as sp
+
+    from . import symbolic as S
     d = derive(variant)
     k = S.kinematics()
     M, h = d["M"], d["h"]

@@ -18,10 +18,16 @@ Cache rules
 * Integrity: the first line of every file holds the SHA-256 of the rest; a
   file that does not match is rebuilt, never used.
 * Writes are atomic: a temporary file in the same folder, then ``os.replace``.
+
+sympy is imported only by the functions that print or hash expressions
+(``rhs_source``, ``rhs_key_source``, ``compile_rhs``): a warm start, which
+reads and imports cached files, never imports it (its version enters the key
+through the installed distribution's metadata).
 """
 from __future__ import annotations
 
 import hashlib
+import importlib.metadata
 import importlib.util
 import inspect
 import os
@@ -30,13 +36,15 @@ import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from functools import cache
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numba
-import sympy as sp
-from sympy.printing.pycode import PythonCodePrinter
 
 from .abi import RHS_SIGNATURE_TEXT
+
+if TYPE_CHECKING:
+    import sympy as sp
 
 ENV_VAR = "CROSSVAL_CACHE_DIR"
 _HEADER = "# rolling-crossval cache, sha256 of the rest: "
@@ -146,14 +154,18 @@ def load_rhs(entry: CacheEntry):
     return mod.rhs
 
 
-class _Printer(PythonCodePrinter):
-    """Python printer with ``math.`` functions and exact float literals."""
+@cache
+def _printer_class():
+    """The sympy Python printer with ``math.`` functions and exact float literals."""
+    from sympy.printing.pycode import PythonCodePrinter
 
-    def __init__(self):
-        super().__init__({"fully_qualified_modules": True, "standard": "python3"})
+    class _Printer(PythonCodePrinter):
+        def __init__(self):
+            super().__init__({"fully_qualified_modules": True, "standard": "python3"})
 
-    def _print_Float(self, expr):
-        return repr(float(expr))
+        def _print_Float(self, expr):
+            return repr(float(expr))
+    return _Printer
 
 
 def rhs_source(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol],
@@ -164,6 +176,7 @@ def rhs_source(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol],
     ``exprs`` may use only ``time``, ``states`` (x[0], x[1] ...), ``inputs``
     (u[...]) and ``params`` (p[...]); any other free symbol is an error.
     """
+    import sympy as sp
     exprs = [sp.sympify(e) for e in exprs]
     if len(exprs) != len(states):
         raise ValueError(f"{len(exprs)} expressions for {len(states)} states")
@@ -180,7 +193,7 @@ def rhs_source(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol],
     local = {s: sp.Symbol(v[0], real=True) for s, v in names.items()}
     exprs = [e.xreplace(local) for e in exprs]
     subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_c"))
-    pr = _Printer()
+    pr = _printer_class()()
     used = set().union(*(e.free_symbols for e in exprs))
     body = [f"    {local[s]} = {v[1]}" for s, v in names.items() if local[s] in used]
     body += [f"    {lhs} = {pr.doprint(rhs)}" for lhs, rhs in subs]
@@ -195,7 +208,8 @@ def rhs_source(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol],
 def environment_key() -> str:
     """Versions and generator source that every generated text depends on."""
     here = inspect.getsource(sys.modules[__name__])
-    return (f"python {platform.python_version()} sympy {sp.__version__} numba {numba.__version__}"
+    sympy_version = importlib.metadata.version("sympy")   # = sympy.__version__, without the import
+    return (f"python {platform.python_version()} sympy {sympy_version} numba {numba.__version__}"
             f"\n{RHS_SIGNATURE_TEXT}\n{here}")
 
 
@@ -219,6 +233,7 @@ def package_key_source(label: str, folder, names=None) -> str:
 def rhs_key_source(exprs, states, inputs, params, time=None, doc: str = "") -> str:
     """Key source of :func:`compile_rhs`: srepr of every expression and symbol, plus the
     generator (:func:`environment_key`)."""
+    import sympy as sp
     parts = [sp.srepr(sp.sympify(e)) for e in exprs]
     parts += [sp.srepr(tuple(s)) for s in (states, inputs, params)]
     parts += [sp.srepr(time), doc, environment_key()]

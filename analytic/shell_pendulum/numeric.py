@@ -9,22 +9,34 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
-import sympy as sp
 
-from .derivation import PARAM_SYMBOLS, derive, dq, dth1, dth2, q
 from .formulations import FORMULATIONS, Formulation
 from .params import ShellPendulumParams
 
-_Q1, _Q2 = sp.symbols("Q1 Q2", real=True)
-_t, _tau, _k1, _k2 = sp.symbols("t tau k1 k2", real=True)
+if TYPE_CHECKING:
+    import sympy as sp
+
+# sympy and the derivation are imported inside the functions that use them: a
+# NumericModel run by the compiled backend (warm disk cache) never needs them.
+
+
+@cache
+def input_symbols():
+    """``(Q1, Q2, t, tau, k1, k2)``: generalized forces, time, motor torque, torque map (sympy)."""
+    import sympy as sp
+    return (*sp.symbols("Q1 Q2", real=True), *sp.symbols("t tau k1 k2", real=True))
 
 
 @cache
 def _acceleration_exprs(name: str) -> tuple[sp.Expr, sp.Expr]:
+    import sympy as sp
+
+    from .derivation import derive, dq, dth1, dth2
     d = derive(name)
+    _Q1, _Q2 = input_symbols()[:2]
     vel = sp.Matrix([dth1**2, dth2**2])
     f = (sp.Matrix([_Q1, _Q2]) - d.centrifugal * vel - d.coriolis * dth1 * dth2
          - d.damping * dq - d.gravity)
@@ -38,6 +50,10 @@ def _acceleration_exprs(name: str) -> tuple[sp.Expr, sp.Expr]:
 @cache
 def _acceleration_function(name: str) -> Callable[..., tuple[float, float]]:
     """``(q1, q2, q1', q2', Q1, Q2, *params) -> (q1'', q2'')`` as generated code."""
+    import sympy as sp
+
+    from .derivation import PARAM_SYMBOLS, dq, q
+    _Q1, _Q2 = input_symbols()[:2]
     args = [q[0], q[1], dq[0], dq[1], _Q1, _Q2, *PARAM_SYMBOLS]
     return sp.lambdify(args, _acceleration_exprs(name), modules="math", cse=True)
 
@@ -50,6 +66,10 @@ def state_derivative_function(name: str) -> Callable[..., list[float]]:
     ``set_f_params(tau, k1, k2, *params)``, so no Python wrapper runs per
     evaluation; ``(k1, k2)`` is the formulation's motor-torque map.
     """
+    import sympy as sp
+
+    from .derivation import PARAM_SYMBOLS, dq, q
+    _Q1, _Q2, _t, _tau, _k1, _k2 = input_symbols()
     acc = _acceleration_exprs(name)
     Q = {_Q1: _k1 * _tau, _Q2: _k2 * _tau}
     exprs = [dq[0], dq[1], acc[0].subs(Q), acc[1].subs(Q)]
@@ -87,6 +107,9 @@ class NumericModel:
 
 @cache
 def _energy_function(name: str):
+    import sympy as sp
+
+    from .derivation import PARAM_SYMBOLS, derive, dq, q
     d = derive(name)
     return sp.lambdify([q[0], q[1], dq[0], dq[1], *PARAM_SYMBOLS], d.T + d.V, modules="math",
                        cse=True)

@@ -12,8 +12,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable
 
-import sympy as sp
-
 _PACKAGE = Path(__file__).resolve().parent
 
 
@@ -31,6 +29,8 @@ def cached_rhs(name: str, build: Callable[[], str]):
 
 def cached_sympy(name: str, derive: Callable[[], object]):
     """The sympy object ``derive()`` returns, stored as its ``srepr`` and read back."""
+    import sympy as sp
+
     from analytic.held.codegen import cached
     entry = cached(key_source(f"sympy {name}"), lambda: sp.srepr(derive()), tag=f"sphericle_{name}",
                    suffix=".txt")

@@ -34,18 +34,28 @@ from __future__ import annotations
 
 import time
 from functools import cache
+from typing import TYPE_CHECKING
 
 import numpy as np
-import sympy as sp
 
 from .cache import cached_rhs
-from .derivation import PARAM_NAMES, drop_squared_terms, kane_symbolic
-from .params import Params
+from .params import PARAM_NAMES, Params
+
+if TYPE_CHECKING:
+    import sympy as sp
+
+# sympy and the derivation are imported by the functions that build expressions, which
+# run on a cache miss only: a warm start loads the generated code without them.
 
 #: p of the dynamic rhs: the derivation's parameters, then the input map (Fbar rows 3, 4)
 PARAM_LAYOUT = PARAM_NAMES + ("F31", "F32", "F41", "F42")
-_X = sp.symbols("x y qs0:4 qu0:4 nu0:4", real=True)
-_U = sp.symbols("u_f u_tau", real=True)
+
+
+@cache
+def _state_symbols() -> tuple[tuple, tuple]:
+    """(state symbols X (14), input symbols U (2)) of the dynamic rhs (sympy)."""
+    import sympy as sp
+    return sp.symbols("x y qs0:4 qu0:4 nu0:4", real=True), sp.symbols("u_f u_tau", real=True)
 
 
 def parameter_vector(params: Params) -> np.ndarray:
@@ -56,6 +66,7 @@ def parameter_vector(params: Params) -> np.ndarray:
 
 def quat_matrix(q) -> sp.Matrix:
     """Rotation matrix of the normalized quaternion ``q = (w, x, y, z)`` (sympy)."""
+    import sympy as sp
     w, a, b, c = q
     k = 1 / (w ** 2 + a ** 2 + b ** 2 + c ** 2)
     return sp.Matrix([[1 - 2 * k * (b * b + c * c), 2 * k * (a * b - w * c), 2 * k * (a * c + w * b)],
@@ -65,6 +76,7 @@ def quat_matrix(q) -> sp.Matrix:
 
 def quat_rate(q, w) -> list:
     """dq/dt = 1/2 [0, w] (x) q for a world angular velocity ``w`` (sympy)."""
+    import sympy as sp
     qw, qx, qy, qz = q
     half = sp.Rational(1, 2)
     return [half * (-w[0] * qx - w[1] * qy - w[2] * qz), half * (w[0] * qw + w[1] * qz - w[2] * qy),
@@ -94,6 +106,10 @@ def ldl_solve(m: sp.Matrix, b: sp.Matrix) -> list:
 
 def dynamic_exprs(printed_n: bool = False) -> tuple[list, list]:
     """(dX/dt expressions, parameter symbols in :data:`PARAM_LAYOUT` order) of the dynamic model."""
+    import sympy as sp
+
+    from .derivation import drop_squared_terms, kane_symbolic
+    _X, _U = _state_symbols()
     s = kane_symbolic()
     p = list(s["params"]) + list(sp.symbols(" ".join(PARAM_LAYOUT[len(PARAM_NAMES):]), real=True))
     r = quat_matrix(_X[6:10])
@@ -117,6 +133,7 @@ def dynamic_rhs(printed_n: bool = False):
     def build() -> str:
         from analytic.held.codegen import rhs_source
         exprs, p = dynamic_exprs(printed_n)
+        _X, _U = _state_symbols()
         doc = (f"Sphericle dynamic model{' with the print N_i(j,j) = 0' if printed_n else ''}: "
                f"x = [x, y, q_s, q_u, nu], u = [u_f, u_tau], p = {list(PARAM_LAYOUT)}.")
         return rhs_source(exprs, _X, _U, p, doc=doc)
@@ -125,6 +142,7 @@ def dynamic_rhs(printed_n: bool = False):
 
 def kinematic_exprs(route: str) -> tuple[list, list, list]:
     """(expressions, states, inputs) of eq. 3, ``route`` "global" or "chart"; p = [rho]."""
+    import sympy as sp
     rho = sp.Symbol("rho", positive=True)
     u1, u2 = u = sp.symbols("u1 u2", real=True)
     if route == "global":
@@ -145,6 +163,8 @@ def kinematic_exprs(route: str) -> tuple[list, list, list]:
 def kinematic_rhs(route: str):
     """Numba ``rhs(t, x, u, p, out)`` of eq. 3 in ``route`` form, p = [rho] (from the disk cache)."""
     def build() -> str:
+        import sympy as sp
+
         from analytic.held.codegen import rhs_source
         exprs, x, u = kinematic_exprs(route)
         return rhs_source(exprs, x, u, [sp.Symbol("rho", positive=True)],

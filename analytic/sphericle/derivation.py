@@ -33,7 +33,7 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
-PARAM_NAMES = ("rho", "M_s", "I_s", "M_u", "l", "I_ux", "I_uy", "I_uz", "g")
+from .params import PARAM_NAMES
 
 
 def _params():

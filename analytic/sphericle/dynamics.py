@@ -36,8 +36,7 @@ import numpy as np
 
 from analytic.zoh import Adaptive, integrate_held
 
-from .derivation import PARAM_NAMES, kane_functions, kane_fused, kane_fused_printed_n
-from .params import Params
+from .params import PARAM_NAMES, Params
 from .rotations import quat_rate_world, quat_to_mat, quats_to_mats
 
 STATE_SIZE = 14
@@ -71,6 +70,7 @@ def make_rhs(params: Params, printed_n: bool = False):
     ``printed_n=True`` drops the nu_j^2 terms of n1, as the paper's N_i(j,j) = 0 claims
     (a deliberately wrong variant, used to show that the comparison detects it).
     """
+    from .derivation import kane_fused, kane_fused_printed_n     # sympy: the scipy backend only
     fused = kane_fused_printed_n() if printed_n else kane_fused()
     p = param_tuple(params)
     rho = params.shell_radius
@@ -97,6 +97,7 @@ def make_rhs(params: Params, printed_n: bool = False):
 def energy(state: np.ndarray, params: Params) -> float:
     """Total energy T + V [J], V = M_u g z_COM with z = 0 at the shell centre (from the
     derivation's symbolic energy, :func:`.derivation.kane_functions`)."""
+    from .derivation import kane_functions
     e = kane_functions()["energy"]
     r = quat_to_mat(state[6:10])
     return float(e(r.ravel(), state[10:14], param_tuple(params)))

@@ -21,6 +21,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+#: the derivation's parameter symbols, in order (:mod:`.derivation`); keys of
+#: :meth:`Params.symbol_values`.  Here, not in the derivation, so that the numeric
+#: side reads the order without importing sympy.
+PARAM_NAMES = ("rho", "M_s", "I_s", "M_u", "l", "I_ux", "I_uy", "I_uz", "g")
+
 
 @dataclass(frozen=True)
 class Params:

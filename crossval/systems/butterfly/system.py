@@ -15,13 +15,12 @@ from analytic.butterfly import simulate
 from crossval.core.contract import Checks, SectionText, Side, System
 from crossval.core.errors import UsageError
 
-from . import checks as _checks
+# checks, figures, section and animation are imported by the methods that use them: a
+# sweep's run needs none of them (nor matplotlib behind the figures)
 from . import comparisons as _comparisons
-from . import figures as _figures
 from . import model as _model
 from . import runs
 from . import scenarios as _scenarios
-from . import section as _section
 from .twin import Twin, run_twin
 
 CITATION = ('Z. A. O. Murad, "Alternate representation of butterfly robot", MSc thesis, Norwegian '
@@ -90,12 +89,15 @@ class ButterflySystem(System):
         return runs.run_model1(params, scenario)
 
     def checks(self, params, mjcfs, quick: bool = False) -> Checks:
+        from . import checks as _checks
         return _checks.checks(params, mjcfs, quick)
 
     def figures(self, result, out_dir: Path) -> list[str]:
+        from . import figures as _figures
         return _figures.figures(result, Path(out_dir))
 
     def section(self, result) -> SectionText:
+        from . import section as _section
         return _section.section(result)
 
     animated_scenario = "pulse"

@@ -13,8 +13,9 @@ from crossval.core.records import judge
 from crossval.core.signals import steps_per_period
 from crossval.core.studies import convergence_study
 
-from . import animation, comparisons, convergence, figures, section
-from .checks import derivation_checks
+# figures, animation, section, checks and convergence are imported by the methods that use
+# them: a sweep's run needs none of them (nor matplotlib and sympy behind them)
+from . import comparisons
 from .model import REQUIRED, ROLLING_COUPLING, read_params
 from .scenarios import SCENARIOS, SYSTEM
 from .sides import REFERENCE, kind_of, plan, run_analytic
@@ -44,6 +45,7 @@ def set_shell_radius(spec, radius: float) -> None:
 
 
 def _convergence(system: "ShellPendulum", path: str):
+    from . import convergence
     params, _ = read_params(load_model(path), path)
     return convergence_study(system, params, path, convergence.SPEC)
 
@@ -92,7 +94,10 @@ class ShellPendulum(System):
 
     def checks(self, params, mjcfs, quick: bool = False):
         # the derivation against the print does not depend on the parameters: not per variant
-        return Checks() if quick else derivation_checks()
+        if quick:
+            return Checks()
+        from .checks import derivation_checks
+        return derivation_checks()
 
     def studies(self, params, mjcfs):
         planar = [str(p) for p in mjcfs if kind_of(p) == "planar"]
@@ -114,12 +119,15 @@ class ShellPendulum(System):
         return run_analytic(params, scenario)
 
     def figures(self, result, out_dir: Path) -> list[str]:
+        from . import figures
         return figures.all_figures(result, out_dir)
 
     def section(self, result):
+        from . import section
         return section.section(result)
 
     animated_scenario = "open_loop"
 
     def animation(self, result, scenario):
+        from . import animation
         return animation.animation(result, scenario)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from analytic.sphericle import linear as lin
 from analytic.sphericle.params import Params
 from analytic.sphericle.rotations import (cart_charts, quat_conj, quats_mul, quats_to_mats, rotation_angles,
                                           shell_charts, shell_rotations)
@@ -151,6 +150,8 @@ def small_input(params: Params, runs: Runs) -> list[Comparison]:
     l b'^2), bound beta_max^2 x signal peak, plus 1.5 x the integrator error estimated by
     step doubling of this small-pulse run.
     """
+    from analytic.sphericle import linear as lin    # sympy behind it: only where the linear model runs
+
     def xi(traj):
         return lin.longitudinal_state(traj["xy"], traj["cart_quat"], traj["nu"], params)
     xi_lin, xi_mj, xi_mj2 = runs[LINEAR]["xi"], xi(runs[SMALL]), xi(runs[SMALL_DOUBLED])

@@ -28,7 +28,6 @@ import numpy as np
 
 from analytic.sphericle import dynamics as dyn
 from analytic.sphericle import kinematics as kin
-from analytic.sphericle import linear as lin
 from analytic.sphericle.params import Params
 from analytic.sphericle.rotations import quat_to_mat, quats_to_mats, shell_chart
 from crossval.core.contract import Scenario, Side
@@ -109,7 +108,12 @@ def _model_inputs(u: np.ndarray, cols: list[int | None]) -> np.ndarray:
 
 
 def run_linear(params: Params, scenario: Scenario, scale: float) -> Trajectory:
-    """The linear longitudinal (force-input) model under the scenario's forward input x ``scale``."""
+    """The linear longitudinal (force-input) model under the scenario's forward input x ``scale``.
+
+    Needs sympy (the cached symbolic model, :func:`analytic.sphericle.linear.longitudinal_numeric`)
+    and scipy.linalg (``expm``): imported here, not with this module.
+    """
+    from analytic.sphericle import linear as lin
     law = Scaled(scenario.law(), scale)
     held = held_samples(law, scenario.periods)
     t0 = time.perf_counter()

@@ -11,7 +11,8 @@ from crossval.core.contract import (AnimationSpec, Checks, Comparison, Runs, Sce
 from crossval.core.mjcf import load_model
 from crossval.core.trajectory import Trajectory
 
-from . import checks, comparisons, figures, model, premises, scenarios, section, twin
+# checks, figures and section are imported by the methods that use them (sympy, matplotlib)
+from . import comparisons, model, premises, scenarios, twin
 from .sides import ANALYTIC, CHART, KINEMATIC, PRINTED_N, build, dynamic_from
 
 CITATION = ('C. Camicia, F. Conticelli and A. Bicchi, "Nonholonomic kinematics and dynamics of the '
@@ -64,12 +65,15 @@ class Sphericle(System):
         return premises.premises(params, scenario, runs)
 
     def checks(self, params: Params, mjcfs: Sequence[Path], quick: bool = False) -> Checks:
+        from . import checks
         return checks.checks(params, mjcfs, quick)
 
     def figures(self, result: Any, out_dir: Path) -> list[str]:
+        from . import figures
         return figures.figures(result, out_dir)
 
     def section(self, result: Any) -> SectionText:
+        from . import section
         return section.section(result)
 
     # -- the harness's generic studies and the animation --------------------------------
