@@ -29,13 +29,13 @@ from pathlib import Path
 import numpy as np
 
 from analytic.held import PeriodIntegrator, integrate_held
-from analytic.held.codegen import cached, load_rhs, package_key_source, rhs_source
+from analytic.held.codegen import cached, load_rhs, package_key_source
 
-from .derivation import PARAM_SYMBOLS, dq, q
-from .numeric import _Q1, _Q2, _acceleration_exprs, _k1, _k2, _tau
 from .simulate import observation
 
-PARAM_LAYOUT = ("k1", "k2") + tuple(s.name for s in PARAM_SYMBOLS)
+#: p of the generated rhs: the torque map, then the derivation's parameters
+#: (:data:`.derivation.PARAM_SYMBOLS` by name; :func:`_build` checks the two agree)
+PARAM_LAYOUT = ("k1", "k2", "M1", "M2", "R", "e", "J1", "J2", "c1", "c2", "g")
 _PACKAGE = Path(__file__).resolve().parent
 
 
@@ -45,6 +45,15 @@ def _key_source(name: str) -> str:
 
 
 def _build(name: str) -> str:
+    # a cache miss only: the symbolic derivation and the printer (sympy) are imported here
+    from analytic.held.codegen import rhs_source
+
+    from .derivation import PARAM_SYMBOLS, dq, q
+    from .numeric import _acceleration_exprs, input_symbols
+    if PARAM_LAYOUT[2:] != tuple(s.name for s in PARAM_SYMBOLS):
+        raise RuntimeError(f"PARAM_LAYOUT {PARAM_LAYOUT[2:]} is not the derivation's "
+                             f"{tuple(s.name for s in PARAM_SYMBOLS)}")
+    _Q1, _Q2, _, _tau, _k1, _k2 = input_symbols()
     acc = _acceleration_exprs(name)
     Q = {_Q1: _k1 * _tau, _Q2: _k2 * _tau}
     exprs = [dq[0], dq[1], acc[0].subs(Q), acc[1].subs(Q)]
@@ -107,6 +116,12 @@ def _torques(values: list) -> np.ndarray:
     return v.reshape(len(values))
 
 
+def _open_loop_values(law, n: int, period: float):
+    """An open-loop law's values of periods ``0 .. n-1`` (its ``samples(n)`` when it has one)."""
+    fast = getattr(law, "samples", None)
+    return fast(n) if fast is not None else [law(k, k * period, {}) for k in range(n)]
+
+
 def _settings(settings, period: float) -> tuple[str, dict]:
     """(method, keyword settings) from an ``IntegratorSettings``-like object."""
     method = settings.method
@@ -164,7 +179,7 @@ def simulate_compiled(model, law, t_final: float, settings, theta0=(0.0, 0.0),
     else:
         if law is not None:
             law.reset()
-            torque = _torques([law(k, k * period, {}) for k in range(n)])
+            torque = _torques(_open_loop_values(law, n, period))
         states = integrate_held(rhs, y0, torque[:, None], params, period, method, counts=counts,
                                 **kw)
     return CompiledRun(states, torque, time.perf_counter() - start, counts)

@@ -147,6 +147,9 @@ def held_samples(law: InputLaw, n: int) -> np.ndarray:
     if law.feedback:
         raise ValueError("a feedback law has no precomputed samples")
     law.reset()
+    fast = getattr(law, "samples", None)
+    if fast is not None:
+        return fast(n)
     return np.array([law(k, k * law.period, {}) for k in range(n)], float).reshape(n, len(law.names))
 
 
@@ -168,6 +171,14 @@ class OpenLoop:
     def __call__(self, k: int, t: float, observation: Mapping[str, float]) -> np.ndarray:
         tm = midpoint(k, self.period)
         return np.array([float(s(tm)) for s in self.channels.values()])
+
+    def samples(self, n: int) -> np.ndarray:
+        """The ``(n, channels)`` values of periods ``0 .. n-1``, equal to ``n`` calls (no array per call)."""
+        times = [midpoint(k, self.period) for k in range(n)]
+        out = np.empty((n, len(self.channels)))
+        for j, s in enumerate(self.channels.values()):
+            out[:, j] = [float(s(tm)) for tm in times]
+        return out
 
 
 @dataclass

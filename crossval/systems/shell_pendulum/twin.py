@@ -18,7 +18,7 @@ import numpy as np
 from analytic.shell_pendulum.params import ShellPendulumParams
 from crossval.core.errors import SimulationError
 from crossval.core.mjcf import check_data
-from crossval.core.signals import InputLaw, steps_per_period
+from crossval.core.signals import InputLaw, held_samples, steps_per_period
 from crossval.core.trajectory import Trajectory
 
 from .model import ShellPendulumLayout, read_params
@@ -207,7 +207,7 @@ class ShellPendulumSim:
         from mujoco import rollout
 
         m, lay, R = self.model, self.layout, self.params.shell_radius
-        torque = np.array([float(law(k, k * law.period, {})[0]) for k in range(n)])
+        torque = held_samples(law, n)[:, 0]
         spec = mujoco.mjtState.mjSTATE_CTRL | (mujoco.mjtState.mjSTATE_XFRC_APPLIED if excess else 0)
         control = np.zeros((n, m.nu + (6 * m.nbody if excess else 0)))
         control[:, lay.motor] = torque / lay.motor_gain
