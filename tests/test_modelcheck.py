@@ -276,3 +276,20 @@ def test_include_cycle_and_syntax_error_in_an_include_are_one_line(tmp_path):
     with pytest.raises(ModelError) as err:
         check_confined(m)
     assert f"XML syntax error in {tmp_path / 'model' / 'a.xml'}: mismatched tag: line 3" in str(err.value)
+
+
+def test_load_model_memo_gives_private_copies_and_sees_edits(tmp_path):
+    """Loading the same bytes twice compiles once; each caller gets its own copy; an edit is seen."""
+    from crossval.core import mjcf
+    f = tmp_path / "m.xml"
+    f.write_text('<mujoco><worldbody><body><freejoint/><geom size="0.1"/></body></worldbody></mujoco>')
+    a = mjcf.load_model(f)
+    a.opt.timestep = 0.123
+    b = mjcf.load_model(f)
+    assert b.opt.timestep == 0.002 and b is not a
+    f.write_text('<mujoco><option timestep="0.01"/><worldbody><body><freejoint/><geom size="0.1"/>'
+                 '</body></worldbody></mujoco>')
+    assert mjcf.load_model(f).opt.timestep == 0.01
+    f.write_text('<mujoco><option timestep="nan"/><worldbody/></mujoco>')
+    with pytest.raises(ModelError):
+        mjcf.load_model(f)

@@ -7,6 +7,10 @@ that names the file.
 """
 from __future__ import annotations
 
+import copy
+import hashlib
+import math
+
 import os
 from pathlib import Path
 
@@ -14,6 +18,7 @@ import mujoco
 import numpy as np
 
 from .errors import ModelError, SimulationError
+from .modelcheck import _STATE
 
 _OBJ = {
     "body": mujoco.mjtObj.mjOBJ_BODY,
@@ -39,7 +44,38 @@ def load_model(path: str | Path) -> mujoco.MjModel:
     the compiled model each raise a one-line ModelError naming the file and field.
     """
     from .modelcheck import load_model as checked
-    return checked(path, allow_outside=os.environ.get(ALLOW_OUTSIDE) == "1")
+    allow = os.environ.get(ALLOW_OUTSIDE) == "1"
+    key = _memo_key(path, allow)
+    if key is None:
+        return checked(path, allow_outside=allow)
+    if key not in _LOADED:
+        if len(_LOADED) >= _MEMO_SIZE:
+            _LOADED.pop(next(iter(_LOADED)))
+        _LOADED[key] = checked(path, allow_outside=allow)
+    return copy.copy(_LOADED[key])          # a private copy: callers may edit theirs
+
+
+#: checked models by :func:`_memo_key`, oldest first (one process; forked workers inherit it)
+_LOADED: dict[tuple, mujoco.MjModel] = {}
+_MEMO_SIZE = 32
+
+
+def _memo_key(path: str | Path, allow_outside: bool) -> tuple | None:
+    """``(resolved path, SHA-256 of the bytes, allow_outside)`` of a file that names no other file.
+
+    The compiled model of such a file depends on its bytes alone, so the same
+    key means the same model.  A file with an ``<include>``, mesh, texture or
+    any other ``file=`` reference (or one that cannot be read) gets ``None``:
+    it is compiled and checked afresh every time.
+    """
+    try:
+        p = Path(path).resolve()
+        data = p.read_bytes()
+    except (OSError, ValueError):
+        return None
+    if b"file=" in data or b"<include" in data:
+        return None
+    return (str(p), hashlib.sha256(data).hexdigest(), allow_outside, mujoco.__version__)
 
 
 def require(model: mujoco.MjModel, path: str | Path, **names: tuple[str, ...]) -> dict[str, int]:
@@ -89,19 +125,25 @@ def inertia_about_axis(model: mujoco.MjModel, body: int, axis_body: np.ndarray) 
 
 _WARNINGS = tuple((name, int(w)) for name, w in mujoco.mjtWarning.__members__.items()
                   if w != mujoco.mjtWarning.mjNWARNING)
+#: the MjData arrays :func:`check_data` requires finite (those of modelcheck.check_finite_data)
+_FINITE = _STATE
 
 
 def check_data(model: mujoco.MjModel, data: mujoco.MjData, path: str | Path) -> None:
     """Raise SimulationError on any MuJoCo warning or non-finite state.
 
     MuJoCo's warning counters are cumulative, so calling this once after a run
-    catches every warning of the run; call it more often to stop early.
+    catches every warning of the run; call it more often to stop early.  The
+    common case (no warning, everything finite) costs a few microseconds: one
+    pass over the warning counters and one finite test of a sum per array (a
+    sum is finite unless an entry is not, or it overflows; either way the full
+    check below then names what it finds).
     """
-    problems = []
-    for name, i in _WARNINGS:
-        count = data.warning[i].number
-        if count:
-            problems.append(f"{name} x{count} (info {data.warning[i].lastinfo})")
+    warned = [(name, i) for name, i in _WARNINGS if data.warning[i].number]
+    if not warned and all(math.isfinite(getattr(data, f).sum()) for f in _FINITE):
+        return
+    problems = [f"{name} x{data.warning[i].number} (info {data.warning[i].lastinfo})"
+                for name, i in warned]
     if problems:
         raise SimulationError(path, f"MuJoCo warning at t={data.time:.6g} s: " + "; ".join(problems))
     if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
