@@ -138,4 +138,12 @@
     <general name="no_side_slip" joint="cart_ball" gear="1 0 0 0 0 0" gainprm="0"
              biastype="affine" biasprm="0 0 -1e6"/>
   </actuator>
+
+  <sensor>
+    <!-- measurement device, not physics (no physical value of the model depends on it):
+         the shell-floor contact's count and force per step, read by the harness from
+         mujoco.rollout's sensor data (the same numbers as mj_contactForce: floor first,
+         shell second, contact frame: normal, two tangential, torsional moment) -->
+    <contact name="floor_contact" geom1="floor" geom2="shell_surface" data="found force torque" num="1"/>
+  </sensor>
 </mujoco>
