@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 import scipy
 
-from .core.harness import RunResult, run
+from .core.harness import RunResult, plan, run_many
 from .core.render import Report, Section, render_html, render_markdown
 from .systems import get_system
 
@@ -83,24 +83,50 @@ def summary(report: Report) -> dict:
 
 def build(names, out_dir: Path, *, jobs: int, variants: bool, progress=None, log=None,
           animations: bool = False) -> Report:
-    """Run the systems (and the variants) and assemble the report; figures go into ``out_dir``."""
+    """Run the systems (and the variants) on one pool and assemble the report.
+
+    Every simulation and check of every system and variant goes into one pool,
+    longest first; a system's figures are drawn here, in the parent process, as
+    soon as its runs are complete, while the workers go on with the others.
+    Figures go into ``out_dir``.
+    """
+    from .variants import Outside, outcome, section, variant_plans
+
     start = time.perf_counter()
-    sections, references = [], []
-    for name in names:
-        system = get_system(name)
+    systems = [get_system(name) for name in names]
+    plans = [plan(s, checks=True, studies=True) for s in systems]
+    planned = variant_plans() if variants else []
+    plans += [e for _, e in planned if not isinstance(e, Outside)]
+    sections: dict[int, Section] = {}
+    variant_results: dict[int, object] = {}
+
+    def on_result(i, result):
+        if i >= len(systems):
+            variant_results[i] = result
+            return
+        if isinstance(result, BaseException):
+            raise result
+        clips = _clip(systems[i], result, out_dir, log) if animations else []
         t0 = time.perf_counter()
-        result = run(system, jobs=jobs, checks=True, studies=True, progress=progress)
-        clips = _clip(system, result, out_dir, log) if animations else []
-        sections.append(system_section(result, out_dir, clips))
-        references.append(system.citation)
+        sections[i] = system_section(result, out_dir, clips)
         if log:
-            log(f"{name}: {time.perf_counter() - t0:.1f} s")
+            log(f"{names[i]}: {result.wall_s:.1f} s of simulation and checks, figures "
+                f"{time.perf_counter() - t0:.1f} s")
+
+    # the systems' simulations first (their figures are drawn while the variants run)
+    run_many(plans, jobs, on_result, progress, ranks=[0 if i < len(systems) else 1
+                                                      for i in range(len(plans))])
+    out = [sections[i] for i in range(len(systems))]
     if variants:
-        from .variants import variant_rows
-        cases, prose, wall = variant_rows(jobs=jobs, progress=progress)
-        sections.append(Section("variants", "Parameter variants", "variants", prose, cases, [],
-                                [], [], [], wall))
-    return Report(TITLE, sections, environment(), time.perf_counter() - start, references)
+        results = iter(variant_results[i] for i in sorted(variant_results))
+        done = [outcome(e, None if isinstance(e, Outside) else next(results)) for _, e in planned]
+        cases, prose, wall = section([f for f, _ in planned], done,
+                                     sum(r.wall_s for r in variant_results.values()
+                                         if not isinstance(r, BaseException)), jobs)
+        out.append(Section("variants", "Parameter variants", "variants", prose, cases, [],
+                           [], [], [], wall))
+    return Report(TITLE, out, environment(), time.perf_counter() - start,
+                  [s.citation for s in systems])
 
 
 def write(report: Report, out_dir: Path) -> dict:

@@ -6,13 +6,11 @@ represent is listed as outside the analytic model, with the reason.
 """
 from __future__ import annotations
 
-import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .core.errors import OutsideAnalyticModel
-from .core.harness import run
-from .core.parallel import run_tasks
+from .core.harness import Plan, plan, run_many
 from .core.resources import model_path
 from .systems import get_system, recognise
 
@@ -29,28 +27,57 @@ def declared(path: Path) -> str:
     return ""
 
 
-def run_variant(path: str):
-    """``(system name, records, outside reason or None)`` of one variant file, quick mode."""
-    system = get_system(recognise(path))
-    try:
-        return system.name, run(system, [path], quick=True, checks=True).records, None
-    except OutsideAnalyticModel as exc:
-        return system.name, [], exc.message
+@dataclass(frozen=True)
+class Outside:
+    """A variant file refused at load: outside its system's analytic model."""
+
+    system: str
+    reason: str
+
+
+def variant_plans(folder: Path | None = None) -> list[tuple[Path, Plan | Outside]]:
+    """Each file of ``folder`` with its quick plan, or the reason it is outside the analytic model."""
+    out = []
+    for f in sorted(Path(folder or variants_dir()).glob("*.xml")):
+        system = get_system(recognise(f))
+        try:
+            out.append((f, plan(system, [f], quick=True, checks=True)))
+        except OutsideAnalyticModel as exc:
+            out.append((f, Outside(system.name, exc.message)))
+    return out
+
+
+def outcome(entry: Plan | Outside, result=None) -> tuple[str, list, str | None]:
+    """``(system name, records, outside reason or None)`` of a planned (and run) variant."""
+    if isinstance(entry, Outside):
+        return entry.system, [], entry.reason
+    if isinstance(result, OutsideAnalyticModel):
+        return entry.system.name, [], result.message
+    if isinstance(result, BaseException):
+        raise result
+    return entry.system.name, result.records, None
 
 
 def variant_rows(folder: Path | None = None, jobs: int = 1, progress=None):
-    """Run every file of ``folder``; return ``(files, results, cases, markdown lines, wall)``."""
-    start = time.perf_counter()
-    files = sorted(Path(folder or variants_dir()).glob("*.xml"))
-    results = run_tasks(run_variant, [str(f) for f in files], jobs,
-                        (lambda t: progress(f"variant {Path(t).stem}")) if progress else None)
+    """Run every file of ``folder`` on one pool; return ``(cases, markdown, wall)``."""
+    planned = variant_plans(folder)
+    plans = [e for _, e in planned if isinstance(e, Plan)]
+    results = run_many(plans, jobs, progress=progress)
+    it = iter(results)
+    done = [outcome(e, next(it) if isinstance(e, Plan) else None) for _, e in planned]
+    wall = sum(r.wall_s for r in results if not isinstance(r, BaseException))
+    return section([f for f, _ in planned], done, wall, jobs)
+
+
+def section(files: list[Path], done: list[tuple[str, list, str | None]], wall: float, jobs: int):
+    """The variants' cases and markdown table: ``(cases, markdown, wall)``."""
     lines = ["Files in `models_xml/variants/`, each recognised by its required names and "
              "cross-validated with its system's quick check of every scenario and the system's "
              "thresholds. *Tightest case* is the judged case closest to its tolerance.", "",
              "| variant | system | what differs | cases passed | tightest case: value / tolerance "
              "| verdict |", "|---|---|---|---|---|---|"]
     cases = []
-    for f, (system, records, outside) in zip(files, results):
+    for f, (system, records, outside) in zip(files, done):
         cases += [replace(r, model=f"variants/{f.name}") for r in records]
         what = declared(f).replace("|", "\\|")
         if outside:
@@ -66,6 +93,6 @@ def variant_rows(folder: Path | None = None, jobs: int = 1, progress=None):
                    "outside the analytic model" if any(r.verdict == "outside" for r in records)
                    else "**FAIL**")
         lines.append(f"| {f.stem} | {system} | {what} | {ok}/{len(records)} | {tight_txt} | {verdict} |")
-    wall = time.perf_counter() - start
-    lines += ["", f"Run time {wall:.1f} s with {jobs} process(es)."]
+    lines += ["", f"Compute time {wall:.1f} s, summed over the variants' simulations and checks "
+              f"(run on one pool of {jobs} process(es), shared with the rest of the report)."]
     return cases, "\n".join(lines), wall

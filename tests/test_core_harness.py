@@ -163,9 +163,10 @@ def test_runs_are_relabelled_and_kept_in_the_systems_order(mjcf):
 def test_sides_with_needs_run_after_what_they_need(mjcf):
     labels = []
     result = run(FakeSystem(), [mjcf], studies=True, checks=False, progress=labels.append)
-    # wave 1: longest first (mujoco 5, study 3, analytic 1); wave 2: the side that needs analytic
-    assert labels == ["mujoco", "mujoco", "order_study", "analytic", "analytic",
-                      "corrected", "corrected"]
+    # longest ready side first (mujoco 5, study 3, analytic 1); no waves: the side that needs
+    # its scenario's analytic run is ready, and starts, as soon as that one is done
+    assert labels == ["mujoco", "mujoco", "order_study", "analytic", "corrected", "analytic",
+                      "corrected"]
     for res in result.scenarios.values():
         np.testing.assert_allclose(res.runs["corrected"]["x"], res.runs["analytic"]["x"] + DELTA,
                                    rtol=0, atol=1e-15)

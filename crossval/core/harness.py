@@ -9,13 +9,14 @@ system's scenario-independent checks and studies.
 from __future__ import annotations
 
 import time
+from functools import partial
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from .contract import Checks, Comparison, Scenario, Side, System
 from .errors import UsageError
-from .parallel import run_tasks
+from . import scheduler
 from .records import CaseRecord, judge
 from .trajectory import Trajectory
 
@@ -86,26 +87,22 @@ def _call(side: Side, needed: dict[str, Trajectory]):
 
 def execute(tasks: list[tuple[str, Side]], jobs: int,
             progress: Callable[[str], None] | None) -> dict[tuple[str, str], Any]:
-    """Run sides in waves (a side runs after those it needs), longest first within a wave."""
-    done: dict[tuple[str, str], Any] = {}
-    pending = list(tasks)
-    while pending:
-        ready = [(g, s) for g, s in pending if all((g, n) in done for n in s.needs)]
-        if not ready:
-            raise ValueError(f"sides with unmet needs: {[(g, s.label, s.needs) for g, s in pending]}")
-        ready.sort(key=lambda gs: -gs[1].cost)
-        work = [(s, {n: done[(g, n)] for n in s.needs}) for g, s in ready]
-        out = run_tasks(_star, work, jobs,
-                        (lambda w: progress(w[0].label)) if progress else None)
-        for (g, s), r in zip(ready, out):
-            done[(g, s.label)] = r
-        pending = [gs for gs in pending if (gs[0], gs[1].label) not in done]
-    return done
+    """Run sides (a side after those it needs, longest first) on one pool; ``{(group, label): result}``."""
+    out = scheduler.execute(_jobs(0, tasks), jobs,
+                            (lambda key, value, s: progress(key[2])) if progress else None)
+    for value in out.values():
+        if isinstance(value, scheduler.Failed):
+            raise value.error
+    return {(g, label): v for (_, g, label), v in out.items()}
 
 
-def _star(work):
-    side, needed = work
-    return _call(side, needed)
+def _jobs(index: int, tasks: list[tuple[str, Side]], rank: int = 0) -> list[scheduler.Job]:
+    return [scheduler.Job((index, g, s.label), partial(_call_side, s), s.cost,
+                          tuple((n, (index, g, n)) for n in s.needs), rank) for g, s in tasks]
+
+
+def _call_side(side: Side, **needed):
+    return side.run(**needed)
 
 
 def judge_all(system: System, scenario: str, comparisons: list[Comparison],
@@ -122,6 +119,60 @@ def judge_all(system: System, scenario: str, comparisons: list[Comparison],
             rec = replace(rec, note=f"{rec.note}; left at {c.locate(runs)}")
         out.append(rec)
     return out
+
+
+@dataclass
+class Plan:
+    """What :func:`run` will do for one system and one set of MJCF files (nothing run yet)."""
+
+    system: System
+    paths: list[Path]
+    params: Any
+    scenarios: list[Scenario]
+    sides: dict[str, list[Side]]
+    studies: list[Side]
+    quick: bool
+    checks: bool
+
+    @property
+    def tasks(self) -> list[tuple[str, Side]]:
+        return ([(name, side) for name, sides in self.sides.items() for side in sides]
+                + [("__study__", s) for s in self.studies])
+
+
+def plan(system: System, mjcfs: Sequence[str | Path] | None = None,
+         scenarios: Sequence[str] | None = None, *, quick: bool = False, checks: bool = True,
+         studies: bool = False, law: Callable[[Scenario], Scenario] | None = None) -> Plan:
+    """Load and validate the files, choose the scenarios and list every side (see :func:`run`)."""
+    paths, params = load(system, mjcfs)
+    chosen = select(system, params, scenarios, quick)
+    if law is not None:
+        chosen = [law(sc) for sc in chosen]
+    sides = {sc.name: system.sides(params, paths, sc, quick) for sc in chosen}
+    study_sides = system.studies(params, paths) if studies else []
+    return Plan(system, paths, params, chosen, sides, study_sides, quick, checks)
+
+
+def finish(p: Plan, done: dict[tuple[str, str], Any], checks: Checks | None = None,
+           jobs: int = 1) -> RunResult:
+    """Judge a plan's finished sides into a :class:`RunResult` (``checks`` if already run)."""
+    system, params = p.system, p.params
+    results = {}
+    for sc in p.scenarios:
+        runs = {}
+        for side in p.sides[sc.name]:          # in the order the system lists its sides
+            r = done[(sc.name, side.label)]
+            runs[side.label] = replace(r, label=side.label) if r.label != side.label else r
+        records = judge_all(system, sc.name, system.premises(params, sc, runs), runs)
+        records += judge_all(system, sc.name, system.comparisons(params, sc, runs), runs)
+        results[sc.name] = ScenarioResult(sc, runs, records)
+    study_results = {label: r for (g, label), r in done.items() if g == "__study__"}
+    result = RunResult(system, p.paths, params, results, jobs=jobs, studies=study_results)
+    if p.checks:
+        result.checks = checks if checks is not None else system.checks(params, p.paths, p.quick)
+    if study_results:
+        result.study_records = system.study_records(params, study_results)
+    return result
 
 
 def run(system: System, mjcfs: Sequence[str | Path] | None = None,
@@ -151,30 +202,70 @@ def run(system: System, mjcfs: Sequence[str | Path] | None = None,
     if jobs < 1:
         raise UsageError(f"--jobs must be at least 1, not {jobs}")
     start = time.perf_counter()
-    paths, params = load(system, mjcfs)
-    chosen = select(system, params, scenarios, quick)
-    if law is not None:
-        chosen = [law(sc) for sc in chosen]
-    plan = {sc.name: system.sides(params, paths, sc, quick) for sc in chosen}
-    tasks = [(name, side) for name, sides in plan.items() for side in sides]
-    study_sides = system.studies(params, paths) if studies else []
-    tasks += [("__study__", s) for s in study_sides]
-    system.prepare(params, [s for _, s in tasks])
-    done = execute(tasks, jobs, progress)
-    results = {}
-    for sc in chosen:
-        runs = {}
-        for side in plan[sc.name]:          # in the order the system lists its sides
-            r = done[(sc.name, side.label)]
-            runs[side.label] = replace(r, label=side.label) if r.label != side.label else r
-        records = judge_all(system, sc.name, system.premises(params, sc, runs), runs)
-        records += judge_all(system, sc.name, system.comparisons(params, sc, runs), runs)
-        results[sc.name] = ScenarioResult(sc, runs, records)
-    study_results = {label: r for (g, label), r in done.items() if g == "__study__"}
-    result = RunResult(system, paths, params, results, jobs=jobs, studies=study_results)
-    if checks:
-        result.checks = system.checks(params, paths, quick)
-    if study_results:
-        result.study_records = system.study_records(params, study_results)
+    p = plan(system, mjcfs, scenarios, quick=quick, checks=checks, studies=studies, law=law)
+    (result,) = run_many([p], jobs, progress=progress)
+    if isinstance(result, BaseException):
+        raise result
     result.wall_s = time.perf_counter() - start
+    return result
+
+
+def run_many(plans: Sequence[Plan], jobs: int = 1,
+             on_result: Callable[[int, RunResult | BaseException], None] | None = None,
+             progress: Callable[[str], None] | None = None,
+             ranks: Sequence[int] | None = None) -> list[RunResult | BaseException]:
+    """Run several plans on one pool; a run's checks run in the pool too.
+
+    ``on_result(i, result)`` is called in this process as soon as plan ``i``
+    is complete, while the others are still simulating (judge, draw, write).
+    ``ranks[i]`` orders the plans' simulations (lower first; longest first
+    within a rank): rank the plans whose results are wanted early lower.
+    A plan one of whose simulations raised gets that exception as its result;
+    the others complete.  ``wall_s`` of each result is the sum of its
+    simulations' and checks' own run times (the pool is shared).
+    """
+    if jobs < 1:
+        raise UsageError(f"--jobs must be at least 1, not {jobs}")
+    jobs_list, left = [], {}
+    for i, p in enumerate(plans):
+        p.system.prepare(p.params, [s for _, s in p.tasks])
+        rank = ranks[i] if ranks is not None else 0
+        mine = _jobs(i, p.tasks, rank)
+        if p.checks:
+            mine.append(scheduler.Job((i, "__checks__", ""), partial(
+                p.system.checks, p.params, p.paths, p.quick), 1.0, rank=rank))
+        jobs_list += mine
+        left[i] = len(mine)
+    seconds = dict.fromkeys(range(len(plans)), 0.0)
+    results: list = [None] * len(plans)
+    collected: dict[int, dict] = {i: {} for i in range(len(plans))}
+
+    def done_one(key, value, s):
+        i, group, label = key
+        if isinstance(value, scheduler.Failed) and i not in failed:
+            failed[i] = value
+        collected[i][(group, label)] = value
+        seconds[i] += s
+        left[i] -= 1
+        if progress and group != "__checks__":
+            progress(label)
+        if left[i] == 0:
+            results[i] = _complete(plans[i], collected.pop(i), seconds[i], jobs)
+            if on_result:
+                on_result(i, results[i])
+
+    failed: dict[int, scheduler.Failed] = {}
+    scheduler.execute(jobs_list, jobs, done_one, skip=lambda key: key[0] in failed)
+    return results
+
+
+def _complete(p: Plan, done: dict, seconds: float, jobs: int) -> RunResult | BaseException:
+    bad = next((v.error for v in done.values() if isinstance(v, scheduler.Failed)
+                and not isinstance(v.error, scheduler.Skipped)), None)
+    if bad is not None:
+        return bad
+    start = time.perf_counter()
+    checks = done.pop(("__checks__", ""), None)
+    result = finish(p, done, checks, jobs)
+    result.wall_s = seconds + time.perf_counter() - start
     return result

@@ -1,0 +1,134 @@
+"""One pool for many simulations: dependency-aware, longest first, results as they come.
+
+:func:`execute` runs a list of :class:`Job` on ``jobs`` forked processes.  A
+job starts as soon as the jobs it needs have finished (not in waves), the
+longest ready job first; one pool serves every job of a call, so the cores do
+not idle between scenarios, systems or variants.  The jobs themselves are not
+pickled: they are put in a module-level table before the pool forks and the
+workers look them up by index (only the trajectories a job needs, and its
+result, cross the process boundary).  Each job is a pure function of its inputs,
+so the results are identical for every ``jobs`` (tests check this).
+
+While the workers simulate, the parent process is free: ``on_done(key, value)``
+runs there after each job, so a caller can judge and draw figures of a finished
+run while the others are still simulating.
+"""
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from typing import Any, Callable, Hashable
+
+#: the jobs of the current :func:`execute` call (read by the forked workers)
+_JOBS: list["Job"] = []
+
+
+@dataclass(frozen=True)
+class Job:
+    """``fn(**{name: result of need})``; ``needs`` maps keyword names to other jobs' keys.
+
+    Ready jobs start in the order of ``(rank, -cost)``: lower ranks first, and
+    within a rank the longest first (``cost`` is a rough run time, s).
+    """
+
+    key: Hashable
+    fn: Callable[..., Any]
+    cost: float = 1.0
+    needs: tuple[tuple[str, Hashable], ...] = ()
+    rank: int = 0
+
+
+@dataclass(frozen=True)
+class Failed:
+    """The exception a job raised, in place of its result."""
+
+    error: BaseException
+
+
+def _work(index: int, needed: dict) -> tuple[Any, float]:
+    start = time.perf_counter()
+    try:
+        value = _JOBS[index].fn(**needed)
+    except Exception as exc:             # noqa: BLE001 - returned to the caller, who decides
+        value = Failed(exc)
+    return value, time.perf_counter() - start
+
+
+class Skipped(Exception):
+    """A job not started because ``skip(key)`` said so (its run already failed)."""
+
+
+def execute(jobs_list: list[Job], jobs: int = 1,
+            on_done: Callable[[Hashable, Any, float], None] | None = None,
+            skip: Callable[[Hashable], bool] | None = None) -> dict[Hashable, Any]:
+    """Run every job; return ``{key: result}`` (a :class:`Failed` for a job that raised).
+
+    ``on_done(key, result, seconds)`` is called in this process after each job,
+    in completion order.  A job whose need failed is not run: its result is
+    that need's :class:`Failed`; nor is a job for which ``skip(key)`` is true
+    when it would start (``Failed(Skipped())``).
+    """
+    global _JOBS
+    keys = [j.key for j in jobs_list]
+    if len(set(keys)) != len(keys):
+        raise ValueError("job keys must be unique")
+    index = {j.key: i for i, j in enumerate(jobs_list)}
+    unknown = [(j.key, k) for j in jobs_list for _, k in j.needs if k not in index]
+    if unknown:
+        raise ValueError(f"jobs with unmet needs: {unknown}")
+    done: dict[Hashable, Any] = {}
+    pending = sorted(range(len(jobs_list)), key=lambda i: (jobs_list[i].rank, -jobs_list[i].cost))
+
+    def ready(limit=None):
+        """Up to ``limit`` pending jobs whose needs are done, in order; failed needs settle at once."""
+        out = []
+        for i in list(pending):
+            if limit is not None and len(out) >= limit:
+                break
+            needs = jobs_list[i].needs
+            if all(k in done for _, k in needs):
+                pending.remove(i)
+                bad = next((done[k] for _, k in needs if isinstance(done[k], Failed)), None)
+                if bad is None and skip is not None and skip(jobs_list[i].key):
+                    bad = Failed(Skipped(jobs_list[i].key))
+                if bad is not None:
+                    finish(i, bad, 0.0)
+                else:
+                    out.append((i, {name: done[k] for name, k in needs}))
+        return out
+
+    def finish(i, value, seconds):
+        done[jobs_list[i].key] = value
+        if on_done:
+            on_done(jobs_list[i].key, value, seconds)
+
+    _JOBS = jobs_list
+    if jobs <= 1 or len(jobs_list) <= 1:
+        while pending:
+            before = len(pending)
+            batch = ready(1)
+            if not batch and len(pending) == before:
+                raise ValueError("circular needs among jobs")
+            for i, needed in batch:
+                if skip is not None and skip(jobs_list[i].key):
+                    finish(i, Failed(Skipped(jobs_list[i].key)), 0.0)
+                else:
+                    finish(i, *_work(i, needed))
+        return done
+    with ProcessPoolExecutor(max_workers=min(jobs, len(jobs_list)),
+                             mp_context=mp.get_context("fork")) as pool:
+        running = {}
+        while pending or running:
+            before = len(pending)
+            for i, needed in ready():
+                running[pool.submit(_work, i, needed)] = i
+            if not running:
+                if len(pending) == before:
+                    raise ValueError("circular needs among jobs")
+                continue
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for f in finished:
+                finish(running.pop(f), *f.result())
+    return done
