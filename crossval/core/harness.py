@@ -45,6 +45,8 @@ class RunResult:
     checks: Checks = field(default_factory=Checks)
     studies: dict[str, Any] = field(default_factory=dict)
     study_records: list[CaseRecord] = field(default_factory=list)
+    #: seconds: the elapsed time of :func:`run`; from :func:`run_many`, where runs share
+    #: one pool, the sum of this run's own simulations' and checks' times
     wall_s: float = 0.0
     jobs: int = 1
 

@@ -23,7 +23,8 @@ Counting rules (:func:`count`) follow :attr:`CaseRecord.verdict`:
 Run time of a (system, scenario): the largest ``wall_s`` among its cases.
 Systems stamp every record with the wall time of the run it comes from, and
 many records share one run, so a sum would count that run many times; the
-maximum is a lower bound. A section's own ``wall_s`` is its whole time.
+maximum is a lower bound. A section's own ``wall_s`` is its compute time (its simulations
+and checks, summed: the systems of a report share one pool).
 """
 from __future__ import annotations
 
@@ -228,7 +229,7 @@ def _md_media(section: Section) -> list[str]:
 
 def _md_section(section: Section) -> list[str]:
     out = [f'<a id="{section.anchor}"></a>', "", f"## {md.cell(section.title)}", "",
-           f"Run time {section.wall_s:.1f} s.", "", section.prose.strip(), ""]
+           f"Compute time {section.wall_s:.1f} s.", "", section.prose.strip(), ""]
     out += _md_media(section)
     if section.errata:
         rows = [_errata_cells(e) for e in section.errata]
@@ -385,7 +386,7 @@ def _html_cases(section: Section) -> str:
 
 def _html_section(section: Section) -> str:
     parts = [f'<section id="{section.anchor}"><h2>{_e(section.title)}</h2>',
-             f'<p class="meta">Run time {section.wall_s:.1f} s.</p>', md.to_html(section.prose),
+             f'<p class="meta">Compute time {section.wall_s:.1f} s.</p>', md.to_html(section.prose),
              _html_media(section)]
     if section.errata:
         rows = ["<tr>" + "".join(f"<td>{_e(c)}</td>" for c in _errata_cells(e)) + "</tr>"

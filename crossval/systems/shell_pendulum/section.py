@@ -105,7 +105,8 @@ def section(result, figs: list[str] | None = None) -> SectionText:
         f"with the derivation, {len(disagree)} disagree; the OCR repairs needed to read the print "
         "are listed in the errata table.",
         "",
-        f"Run time: {result.wall_s:.1f} s with {result.jobs} process(es). Per simulation (s): "
+        f"Compute time: {result.wall_s:.1f} s (simulations and checks, on a pool of {result.jobs} "
+        "process(es)). Per simulation (s): "
         + ", ".join(f"{name}/{k} {t.wall_s:.2f}" for name, res in result.scenarios.items()
                     for k, t in res.runs.items()
                     if k in ("analytic_C", "analytic_C_ode45", "mujoco_planar", "mujoco_contact")) + ".",
