@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 from analytic.shell_pendulum.derivation import compare_with_handbook, energy_route_mismatch
 from analytic.shell_pendulum.formulations import FORMULATIONS
@@ -14,6 +15,16 @@ from .scenarios import SYSTEM
 #: symbolic identities evaluated in floating point at seeded random states
 DERIVATION_TOL = Tolerance(1e-12, "symbolic identity evaluated in double precision at 25 "
                                   "seeded random states")
+
+
+def cached_derivation_checks() -> Checks:
+    """:func:`derivation_checks`, from the disk cache while the derivation's sources are unchanged."""
+    import analytic.shell_pendulum as analytic_package
+
+    from crossval.core.checkcache import cached_checks, key_source
+    here = Path(__file__).resolve().parent
+    source = key_source(SYSTEM, [Path(analytic_package.__file__).parent, here])
+    return cached_checks(SYSTEM, source, derivation_checks)
 
 
 def derivation_checks() -> Checks:

@@ -96,8 +96,8 @@ class ShellPendulum(System):
         # the derivation against the print does not depend on the parameters: not per variant
         if quick:
             return Checks()
-        from .checks import derivation_checks
-        return derivation_checks()
+        from .checks import cached_derivation_checks
+        return cached_derivation_checks()
 
     def studies(self, params, mjcfs):
         planar = [str(p) for p in mjcfs if kind_of(p) == "planar"]

@@ -9,6 +9,7 @@ verdict is computed, and the headline numbers become derivation records.
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -38,7 +39,18 @@ class _Rows:
 
 
 def checks(params: Params, mjcfs: Sequence = (), quick: bool = False) -> Checks:
-    """The errata rows and the derivation records."""
+    """The errata rows and the derivation records (from the disk cache while the derivation's
+    sources and the parameters are unchanged: :mod:`crossval.core.checkcache`)."""
+    import analytic.sphericle as analytic_package
+
+    from crossval.core.checkcache import cached_checks, key_source
+    source = key_source(NAME, [Path(analytic_package.__file__).parent, Path(__file__).resolve().parent],
+                        params)
+    return cached_checks(NAME, source, lambda: computed_checks(params))
+
+
+def computed_checks(params: Params) -> Checks:
+    """The errata rows and the derivation records, computed."""
     rows, records = errata(params)
     return Checks(records=records, errata=rows)
 
