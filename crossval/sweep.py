@@ -211,10 +211,14 @@ def _run_variant(task):
     elif records and not all(r.passed for r in records):
         row["status"] = "fail"
     row["passed"] = row["status"] == "ok"
+    limits = {}
     for r in records:
-        row[f"{r.candidate}_vs_{r.reference}:{r.metric}"] = r.value
+        key = f"{r.candidate}_vs_{r.reference}:{r.metric}"
+        row[key] = r.value
+        if r.tolerance is not None:
+            limits[key] = (r.tolerance, r.bound)
     row["wall_s"] = time.perf_counter() - t0
-    return row
+    return row, limits
 
 
 #: worst outcome first; the exit status of a sweep is that of its worst variant
@@ -250,11 +254,14 @@ def run_sweep(system, base: Path, axes: list[Axis], scenario: str, out: Path, *,
             combos = list(itertools.product(*(a.values for a in axes)))
             tasks = [(system.name, str(base), axes, c, str(variants), i, scenario)
                      for i, c in enumerate(combos)]
-            rows = _execute(tasks, jobs, client, progress)
+            done = _execute(tasks, jobs, client, progress)
+            rows = [row for row, _ in done]
+            limits = {k: v for _, lim in done for k, v in lim.items()}
             for row, combo in zip(rows, combos):
                 for a, v in zip(axes, combo):
                     row[a.name] = v
-            _write(folder.staging, rows, axes, system.name, scenario, Path(base), jobs, scheduler)
+            _write(folder.staging, rows, limits, axes, system.name, scenario, Path(base), jobs,
+                   scheduler)
             folder.commit()
     finally:
         if client is not None:
@@ -295,7 +302,10 @@ def _execute(tasks, jobs, client, progress):
                      (lambda t: progress(f"variant {next(count)}/{len(tasks)}")) if progress else None)
 
 
-def _write(folder: Path, rows, axes, system: str, scenario: str, base: Path, jobs, scheduler) -> None:
+def _write(folder: Path, rows, limits, axes, system: str, scenario: str, base: Path, jobs,
+           scheduler) -> None:
+    from .sweep_plots import write_plots
+
     keys = [a.name for a in axes] + ["variant", "status", "passed", "error", "wall_s"]
     metrics = sorted({k for r in rows for k in r} - set(keys))
     with open(folder / "sweep.csv", "w", newline="") as fh:
@@ -305,49 +315,6 @@ def _write(folder: Path, rows, axes, system: str, scenario: str, base: Path, job
     (folder / "sweep.json").write_text(json.dumps(
         {"system": system, "scenario": scenario, "base": str(base), "jobs": jobs,
          "scheduler": scheduler, "axes": [{"name": a.name, "values": list(a.values)} for a in axes],
+         "tolerances": {k: {"limit": v[0], "bound": v[1]} for k, v in sorted(limits.items())},
          "rows": rows}, indent=1))
-    _plots(folder, rows, axes, metrics, jobs or 1)
-
-
-def _plots(folder: Path, rows, axes, metrics, jobs: int = 1) -> None:
-    """One PNG per metric (a line for one axis, a heat map for two), drawn on ``jobs`` processes."""
-    from .core.parallel import run_tasks
-
-    (folder / "plots").mkdir()
-    if len(axes) > 2:       # pragma: no cover - refused by check_axes
-        raise SweepError("plots take one or two axes")
-    tasks = [(folder / "plots", rows, axes, metric) for metric in metrics]
-    run_tasks(_plot, tasks, jobs)
-
-
-def _plot(task) -> None:
-    from .core.figures import plt       # the Agg backend, set once for the project
-
-    out, rows, axes, metric = task
-    vals = np.array([r.get(metric, np.nan) for r in rows], dtype=float)
-    safe = re.sub(r"[^\w.-]", "_", metric)
-    fig, ax = plt.subplots(figsize=(5, 3.6))
-    fig.subplots_adjust(left=0.17, right=0.88 if len(axes) == 2 else 0.96, bottom=0.14, top=0.9)
-    if len(axes) == 1:
-        x = np.array([r[axes[0].name] for r in rows])
-        ax.plot(x, vals, "o-")
-        if np.all(vals[np.isfinite(vals)] > 0):
-            ax.set_yscale("log")
-        ax.set_xlabel(axes[0].name)
-        ax.set_ylabel(metric, fontsize=7)
-        ax.grid(True, which="both", alpha=0.3)
-    else:
-        a, b = axes[0], axes[1]
-        grid = np.full((len(a.values), len(b.values)), np.nan)
-        for r, v in zip(rows, vals):
-            grid[a.values.index(r[a.name]), b.values.index(r[b.name])] = v
-        pos = grid[np.isfinite(grid)]
-        data = np.log10(np.abs(grid)) if pos.size and np.all(pos > 0) else grid
-        im = ax.imshow(data, origin="lower", aspect="auto",
-                       extent=(b.values[0], b.values[-1], a.values[0], a.values[-1]))
-        fig.colorbar(im, ax=ax, label=("log10 " if data is not grid else "") + metric)
-        ax.set_xlabel(b.name)
-        ax.set_ylabel(a.name)
-    ax.set_title(metric, fontsize=8)
-    fig.savefig(out / f"{safe}.png", dpi=80)
-    plt.close(fig)
+    write_plots(folder, rows, axes, metrics, limits, jobs or 1)

@@ -1,7 +1,10 @@
 """The butterfly's figures: the outline with both sides' ball-centre paths, and per scenario the
 frame angle, arc length, spin and normal force of model 1 and MuJoCo with their differences.
 
-The rolling models are drawn only up to N = 0 (the model's predicted loss of contact).
+The rolling models are drawn only up to N = 0 (the model's predicted loss of contact).  Long
+lines are reduced to what the figure can show (:func:`crossval.core.figures.reduce_line`): the
+time series keep each time bin's minimum and maximum, the differences their maximum per bin
+(said under the y label).
 """
 from __future__ import annotations
 
@@ -9,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from crossval.core.figures import floor, new_figure, save
+from crossval.core.figures import floor, max_envelope, new_figure, reduce_line, save
 
 from .comparisons import lowpass
 from .window import events
@@ -30,7 +33,7 @@ def figures(result, out_dir: Path) -> list[str]:
 def _outline(params, result, evs, out_dir) -> str:
     o = params.outline
     beta = np.linspace(-np.pi, np.pi, 2000)
-    fig, ax = new_figure(1, 2, size=(11, 5))
+    fig, ax = new_figure(1, 2, size=(11, 5), wgap=0.6)
     c, pth = o.contact_point(beta), o.centre_path(beta)
     for a in ax:
         a.plot(c[:, 0], c[:, 1], "k-", lw=1, label="outline delta(beta)")
@@ -58,7 +61,8 @@ def _outline(params, result, evs, out_dir) -> str:
 def _scenario(params, name, runs, ev, out_dir) -> str:
     o, n, w, T = params.outline, ev.n, ev.window, ev.time
     m1, mj = runs["model1"], runs["mujoco"]
-    fig, ax = new_figure(4, 2, size=(10, 9.1))          # 1100 x 1000 pixels at the core DPI
+    fig, ax = new_figure(4, 2, size=(10, 9.1), top=0.45, bottom=0.5, left=0.8, wgap=0.95,
+                         hgap=0.3)                       # 1100 x 1000 pixels at the core DPI
     pairs = [("frame angle (rad)", m1["theta"][:n], mj["theta"][:n]),
              ("ball-centre arc length s_p (m)", o.centre_path_arc_length(m1["beta"][:n]),
               o.centre_path_arc_length(mj["beta"][:n])),
@@ -69,20 +73,22 @@ def _scenario(params, name, runs, ev, out_dir) -> str:
     for i, (lab, a1, am) in enumerate(pairs):
         left = ax[i, 0]
         if i == 3:
-            left.plot(T, mj["normal_force"][:n], color="0.8", lw=0.5, label="MuJoCo instantaneous")
-        left.plot(T[alive], a1[alive], "b-", label="model 1")
-        left.plot(T, am, "r--", label="MuJoCo")
+            left.plot(*reduce_line(T, mj["normal_force"][:n]), color="0.8", lw=0.5,
+                      label="MuJoCo instantaneous")
+        left.plot(*reduce_line(T[alive], a1[alive]), "b-", label="model 1")
+        left.plot(*reduce_line(T, am), "r--", label="MuJoCo")
         if i == 3:
             _force_extras(left, runs, ev, alive)
         left.set_ylabel(lab, fontsize=8)
         left.axvline(ev.t_window, color="k", ls=":", lw=0.8)
         d = np.abs(am - a1)
         ok = w & np.isfinite(d)
-        ax[i, 1].semilogy(T[ok], floor(d[ok]), "k-", lw=0.7, label=lab.split(" (")[0])
-        ax[i, 1].set_ylabel("|MuJoCo - model 1|", fontsize=8)
+        td, dd, note = max_envelope(T[ok], floor(d[ok]))
+        ax[i, 1].semilogy(td, dd, "k-", lw=0.7, label=lab.split(" (")[0])
+        ax[i, 1].set_ylabel("|MuJoCo - model 1|" + (f"\n{note.strip()}" if note else ""), fontsize=8)
         ax[i, 1].legend(fontsize=7)
     e = np.linalg.norm(mj["ball_xz"][:n] - m1["ball_xz"][:n], axis=1)
-    ax[1, 1].semilogy(T[w], floor(e[w]), "m-", lw=0.7, label="ball position (m)")
+    ax[1, 1].semilogy(*max_envelope(T[w], floor(e[w]))[:2], "m-", lw=0.7, label="ball position (m)")
     ax[1, 1].legend(fontsize=7)
     ax[0, 0].legend(fontsize=7)
     ax[3, 0].legend(fontsize=7)
@@ -94,11 +100,11 @@ def _scenario(params, name, runs, ev, out_dir) -> str:
 
 def _force_extras(ax, runs, ev, alive):
     """Model 2's multiplier (or model 1's force in quick mode), the sliding phase, hop onset."""
-    ax.plot(ev.time[alive], ev.N[alive], "g:", label=f"{ev.force_source} (contact force)")
+    ax.plot(*reduce_line(ev.time[alive], ev.N[alive]), "g:", label=f"{ev.force_source} (contact force)")
     slide = runs.get("sliding")
     if slide is not None and slide.meta.get("started"):
         k = slide.meta["k_start"]
-        ax.plot(slide.time[k:], slide["normal_force"][k:], "c-", lw=1, label="sliding phase")
+        ax.plot(*reduce_line(slide.time[k:], slide["normal_force"][k:]), "c-", lw=1, label="sliding phase")
     ax.axhline(0, color="k", lw=0.5)
     if np.isfinite(ev.t_hop):
         ax.axvline(ev.t_hop, color="m", ls="--", lw=0.8, label="vertex hops from")

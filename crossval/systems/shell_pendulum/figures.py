@@ -1,11 +1,16 @@
-"""Figures of the shell-pendulum report (Agg backend, PNG)."""
+"""Figures of the shell-pendulum report (Agg backend, PNG).
+
+Lines of 10,000 samples are reduced to what the figure can show
+(:func:`crossval.core.figures.reduce_line`): state curves and held torques keep
+each time bin's minimum and maximum, differences their maximum per bin.
+"""
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
 
-from crossval.core.figures import difference_panel, floor, new_figure, save
+from crossval.core.figures import difference_panel, floor, max_envelope, new_figure, reduce_line, save
 
 from .scenarios import PAPER_POSITION_FIGURE
 
@@ -34,7 +39,7 @@ def figure_open_loop(traj: dict, out: Path) -> str:
     fig, (a, b) = new_figure(2, 1, size=(8, 8))
     for name, st in _STYLE.items():
         if name in traj:
-            a.plot(traj[name].time, traj[name]["ball_position"], **st)
+            a.plot(*reduce_line(traj[name].time, traj[name]["ball_position"]), **st)
     a.set_ylabel("ball position x [m]")
     a.set_xlabel("time [s]")
     a.set_title("A) open loop: raised-cosine pulse; the excess reaction torque doubles the travel")
@@ -42,7 +47,7 @@ def figure_open_loop(traj: dict, out: Path) -> str:
     a.grid(alpha=0.3)
     ins = a.inset_axes([0.62, 0.1, 0.35, 0.3])
     ref = traj["analytic_C"]
-    ins.step(ref.time[:-1], ref.inputs["motor_torque"], where="post", color="k", lw=1)
+    ins.step(*reduce_line(ref.time[:-1], ref.inputs["motor_torque"]), where="post", color="k", lw=1)
     ins.set_title("held motor torque [N m]", fontsize=7)
     ins.tick_params(labelsize=7)
     pairs = [("analytic_C", "mujoco_planar", "MuJoCo planar - analytic C", dict(color="tab:blue")),
@@ -53,7 +58,8 @@ def figure_open_loop(traj: dict, out: Path) -> str:
 
     def envelope(ax):
         if env is not None:
-            ax.semilogy(ref.time, floor(env), color="0.5", label="max over A,B,D,E,F - C")
+            t, e, _ = max_envelope(ref.time, floor(env))
+            ax.semilogy(t, e, color="0.5", label="max over A,B,D,E,F - C")
     difference_panel(b, traj, pairs, "ball_position", DIFF_LABEL, "B) ball location difference",
                      PAPER_LINE, envelope)
     return save(fig, out, "fig2_open_loop.png")
@@ -64,8 +70,8 @@ def figure_closed_loop(traj: dict, out: Path) -> str:
     fig, (a, b, c) = new_figure(3, 1, size=(8, 10))
     for name, st in _STYLE.items():
         if name in traj:
-            a.plot(traj[name].time, traj[name]["ball_rate"], **st)
-            b.step(traj[name].time[:-1], traj[name].inputs["motor_torque"], where="post", **st)
+            a.plot(*reduce_line(traj[name].time, traj[name]["ball_rate"]), **st)
+            b.step(*reduce_line(traj[name].time[:-1], traj[name].inputs["motor_torque"]), where="post", **st)
     a.axhline(-5.0, color="0.6", lw=0.8)
     a.set_ylabel("ball angular velocity [rad/s]")
     a.set_title("A) PI control of the ball velocity to -5 rad/s")

@@ -1,7 +1,10 @@
 """The Sphericle's report figures (through :mod:`crossval.core.figures`: Agg, one save rule).
 
 Each figure is drawn only when the runs it needs are in the result (a user may
-run a subset of the scenarios); :func:`figures` returns the names written.
+run a subset of the scenarios); :func:`figures` returns the names written.  Time
+series longer than the figure can show are reduced
+(:func:`crossval.core.figures.reduce_line`: min/max per time bin for states, the
+maximum per bin for differences, said in the legend).
 """
 from __future__ import annotations
 
@@ -10,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from analytic.sphericle import linear as lin
-from crossval.core.figures import floor, new_figure, save
+from crossval.core.figures import floor, max_envelope, new_figure, reduce_line, save
 
 from . import convergence
 from .comparisons import orientation_errors, states
@@ -91,11 +94,11 @@ def track(tu: dict, kk: dict, out_dir: Path) -> str:
 
 def quasi_velocities(tu: dict, out_dir: Path) -> str:
     """The turning run's quasi-velocities on both sides."""
-    fig, axs = new_figure(4, 1, size=(7, 8))
+    fig, axs = new_figure(4, 1, size=(7, 8), hgap=0.3)
     a, m = tu[ANALYTIC], tu[MUJOCO]
     for i, ax in enumerate(axs):
-        ax.plot(a.time, a["nu"][:, i], "k-", lw=2.2, label="analytic")
-        ax.plot(m.time, m["nu"][:, i], "r--", lw=1.0, label="MuJoCo")
+        ax.plot(*reduce_line(a.time, a["nu"][:, i]), "k-", lw=2.2, label="analytic")
+        ax.plot(*reduce_line(m.time, m["nu"][:, i]), "r--", lw=1.0, label="MuJoCo")
         ax.set_ylabel(f"{NU_LABELS[i]} [rad/s]")
     axs[0].legend(fontsize=8)
     axs[-1].set_xlabel("t [s]")
@@ -109,10 +112,12 @@ def differences(tu: dict, out_dir: Path) -> str:
     a, m = tu[ANALYTIC], tu[MUJOCO]
     sa, sm = states(a), states(m)
     es, _ = orientation_errors(sa, sm)
-    ax.semilogy(a.time, floor(np.hypot(*(sa[:, :2] - sm[:, :2]).T)), label="track |dx| [m]")
-    ax.semilogy(a.time, floor(np.abs(sa[:, 10:12] - sm[:, 10:12]).max(1)), label="|d w_s| [rad/s]")
-    ax.semilogy(a.time, floor(np.abs(sa[:, 12:14] - sm[:, 12:14]).max(1)), label="|d (w_uy, w_uz)| [rad/s]")
-    ax.semilogy(a.time, floor(es), label="shell orientation [rad]")
+    for d, lab in ((np.hypot(*(sa[:, :2] - sm[:, :2]).T), "track |dx| [m]"),
+                   (np.abs(sa[:, 10:12] - sm[:, 10:12]).max(1), "|d w_s| [rad/s]"),
+                   (np.abs(sa[:, 12:14] - sm[:, 12:14]).max(1), "|d (w_uy, w_uz)| [rad/s]"),
+                   (es, "shell orientation [rad]")):
+        t, e, note = max_envelope(a.time, floor(d))
+        ax.semilogy(t, e, label=lab + note)
     ax.axhline(TRACK_AIM.limit, color="k", ls=":", lw=0.8)
     ax.set_xlabel("t [s]")
     ax.legend(fontsize=8)
@@ -123,7 +128,7 @@ def differences(tu: dict, out_dir: Path) -> str:
 def convergence_figure(result, dts: np.ndarray, errs: np.ndarray, out_dir: Path) -> str:
     """The 8-s track error against the MuJoCo timestep, with first order and the aim."""
     order = next((r.value for r in result.records if r.metric == "convergence_order"), float("nan"))
-    fig, ax = new_figure(size=(5, 4))
+    fig, ax = new_figure(size=(5, 4), top=0.15)
     ax.loglog(dts, errs, "o-", label=f"track error, 8 s (slope {order:.2f})")
     ax.loglog(dts, errs[-1] * dts / dts[-1], "k:", label="first order")
     ax.axhline(TRACK_AIM.limit, color="r", ls="--", lw=0.8, label="aim 1e-4 m")
@@ -139,13 +144,13 @@ def longitudinal(st: dict, params, out_dir: Path) -> str:
     xi_mj = lin.longitudinal_state(ms["xy"], ms["cart_quat"], ms["nu"], params)
     xi_lin = st[LINEAR]["xi"]
     rho = params.shell_radius
-    fig, axs = new_figure(2, 1, size=(7, 5))
-    axs[0].plot(ms.time, xi_mj[:, 0] * rho, "r-", label="MuJoCo (0.1 N pulse)")
-    axs[0].plot(ms.time, xi_lin[:, 0] * rho, "k--", label="linear longitudinal")
+    fig, axs = new_figure(2, 1, size=(7, 5), top=0.15, hgap=0.3)
+    axs[0].plot(*reduce_line(ms.time, xi_mj[:, 0] * rho), "r-", label="MuJoCo (0.1 N pulse)")
+    axs[0].plot(*reduce_line(ms.time, xi_lin[:, 0] * rho), "k--", label="linear longitudinal")
     axs[0].set_ylabel("x [m]")
     axs[0].legend(fontsize=8)
-    axs[1].plot(ms.time, xi_mj[:, 0] - xi_mj[:, 1], "r-")
-    axs[1].plot(ms.time, xi_lin[:, 0] - xi_lin[:, 1], "k--")
+    axs[1].plot(*reduce_line(ms.time, xi_mj[:, 0] - xi_mj[:, 1]), "r-")
+    axs[1].plot(*reduce_line(ms.time, xi_lin[:, 0] - xi_lin[:, 1]), "k--")
     axs[1].set_ylabel("cart pitch beta [rad]")
     axs[1].set_xlabel("t [s]")
     return save(fig, out_dir, "sphericle_longitudinal.png")
