@@ -242,6 +242,15 @@ def run_many(plans: Sequence[Plan], jobs: int = 1,
     results: list = [None] * len(plans)
     collected: dict[int, dict] = {i: {} for i in range(len(plans))}
 
+    def complete(i, done):
+        results[i] = _complete(plans[i], done, seconds[i], jobs)
+        if on_result:
+            on_result(i, results[i])
+
+    # judging and on_result (figures) run beside the scheduler's loop when there is a pool,
+    # so that the workers are kept busy meanwhile
+    finisher = _Finisher(complete) if jobs > 1 else None
+
     def done_one(key, value, s):
         i, group, label = key
         if isinstance(value, scheduler.Failed) and i not in failed:
@@ -252,13 +261,53 @@ def run_many(plans: Sequence[Plan], jobs: int = 1,
         if progress and group != "__checks__":
             progress(label)
         if left[i] == 0:
-            results[i] = _complete(plans[i], collected.pop(i), seconds[i], jobs)
-            if on_result:
-                on_result(i, results[i])
+            (finisher.put if finisher else complete)(i, collected.pop(i))
 
     failed: dict[int, scheduler.Failed] = {}
-    scheduler.execute(jobs_list, jobs, done_one, skip=lambda key: key[0] in failed)
+    try:
+        scheduler.execute(jobs_list, jobs, done_one, skip=lambda key: key[0] in failed)
+    finally:
+        if finisher:
+            finisher.close()
     return results
+
+
+class _Finisher:
+    """One background thread that calls ``fn(*args)`` for each :meth:`put`, in order.
+
+    The thread starts at the first :meth:`put`, i.e. after the pool has forked its
+    workers (the scheduler forks them all at its first submission, and not again);
+    :meth:`close` waits for it and re-raises the first exception ``fn`` raised.
+    """
+
+    def __init__(self, fn):
+        import queue
+        self._fn, self._queue, self._error, self._thread = fn, queue.Queue(), None, None
+
+    def _loop(self):
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            if self._error is None:
+                try:
+                    self._fn(*item)
+                except BaseException as exc:       # noqa: BLE001 - re-raised by close()
+                    self._error = exc
+
+    def put(self, *args):
+        if self._thread is None:
+            import threading
+            self._thread = threading.Thread(target=self._loop, name="crossval-finisher", daemon=True)
+            self._thread.start()
+        self._queue.put(args)
+
+    def close(self):
+        if self._thread is not None:
+            self._queue.put(None)
+            self._thread.join()
+        if self._error is not None:
+            raise self._error
 
 
 def _complete(p: Plan, done: dict, seconds: float, jobs: int) -> RunResult | BaseException:

@@ -85,7 +85,7 @@ def execute(jobs_list: list[Job], jobs: int = 1,
         """Up to ``limit`` pending jobs whose needs are done, in order; failed needs settle at once."""
         out = []
         for i in list(pending):
-            if limit is not None and len(out) >= limit:
+            if limit is not None and len(out) >= max(limit, 0):
                 break
             needs = jobs_list[i].needs
             if all(k in done for _, k in needs):
@@ -117,12 +117,14 @@ def execute(jobs_list: list[Job], jobs: int = 1,
                 else:
                     finish(i, *_work(i, needed))
         return done
-    with ProcessPoolExecutor(max_workers=min(jobs, len(jobs_list)),
-                             mp_context=mp.get_context("fork")) as pool:
+    workers = min(jobs, len(jobs_list))
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork")) as pool:
         running = {}
         while pending or running:
             before = len(pending)
-            for i, needed in ready():
+            # one job queued beyond the busy workers, no more: a job made ready by a finished
+            # one then starts in its (rank, cost) place, not behind everything submitted
+            for i, needed in ready(workers + 1 - len(running)):
                 running[pool.submit(_work, i, needed)] = i
             if not running:
                 if len(pending) == before:
