@@ -18,7 +18,7 @@ def _diff(ref, cand, obs) -> np.ndarray:
 
 def figures(system, result, out_dir: Path) -> list[str]:
     """Per scenario: each compared observable's difference to the analytic model, log scale."""
-    from .core.figures import floor, new_figure, save     # matplotlib: only when figures are drawn
+    from .core.figures import floor, max_envelope, new_figure, save   # matplotlib: only when drawn
     names = []
     for sc, res in result.scenarios.items():
         ref = res.runs["analytic"]
@@ -27,7 +27,8 @@ def figures(system, result, out_dir: Path) -> list[str]:
             if label == "analytic":
                 continue
             for obs, tol in system.tolerances.items():
-                line, = ax.semilogy(ref.time, floor(_diff(ref, traj, obs)), label=f"{label}: {obs}")
+                t, y, note = max_envelope(ref.time, floor(_diff(ref, traj, obs)))
+                line, = ax.semilogy(t, y, label=f"{label}: {obs}{note}")
                 if tol.limit is not None:
                     ax.axhline(tol.limit, color=line.get_color(), ls="--", lw=1,
                                label=f"tolerance {tol.limit:g}")
