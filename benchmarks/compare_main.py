@@ -14,6 +14,11 @@ ratios):
 * the whole ``crossval report`` (bundled systems and variants), target <= 0.5x;
 * the tests that exist at the base, by test id (setup + call + teardown from
   ``pytest --durations``), summed over the ids both suites have, target <= 0.6x.
+
+Each command runs ``--repeat`` times (default 2), base and now alternately, and
+the best of each is compared (the machine's noise is one-sided: it only slows
+a run down). ``benchmarks/limits.py`` then gives each command's floor (start-up
+plus raw MuJoCo stepping of its steps over two cores): how far from the limit.
 """
 from __future__ import annotations
 
@@ -80,6 +85,7 @@ def main() -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--base", default="95221f5")
     ap.add_argument("--skip-tests", action="store_true")
+    ap.add_argument("--repeat", type=int, default=2, help="runs of each command, best kept")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     res: dict = {"base": args.base}
@@ -103,14 +109,17 @@ def main() -> dict:
                  "base/now >= 5"),
                 ("report_shell_pendulum_s", ["report", "--system", "shell_pendulum"], "now/base <= 0.35"),
                 ("report_all_s", ["report"], "now/base <= 0.5")):
-            times = {}
-            for name, (cwd, tree) in trees.items():
-                out = Path(tmp) / f"{key}_{name}"
-                wall, done = run(cli + extra + ["--out", str(out), "--quiet"], cwd, tree)
-                if done.returncode not in (0, 1):
-                    raise SystemExit(f"{name} {key} failed: {done.stderr[-2000:]}")
-                times[name] = wall
-            res[key] = times | {"now_over_base": times["now"] / times["base"], "target": target}
+            walls: dict[str, list[float]] = {"base": [], "now": []}
+            for r in range(args.repeat):
+                for name, (cwd, tree) in trees.items():
+                    out = Path(tmp) / f"{key}_{name}_{r}"
+                    wall, done = run(cli + extra + ["--out", str(out), "--quiet"], cwd, tree)
+                    if done.returncode not in (0, 1):
+                        raise SystemExit(f"{name} {key} failed: {done.stderr[-2000:]}")
+                    walls[name].append(wall)
+            times = {name: min(w) for name, w in walls.items()}
+            res[key] = times | {"runs": walls, "now_over_base": times["now"] / times["base"],
+                                "target": target}
 
         if not args.skip_tests:
             per = {}
@@ -126,12 +135,15 @@ def main() -> dict:
                             "now_over_base": n / b if b else None, "target": "<= 0.6",
                             "base_suite_wall_s": per["base"][0], "now_suite_wall_s": per["now"][0],
                             "base_summary": per["base"][2], "now_summary": per["now"][2]}
+    _, done = run([PY, str(ROOT / "benchmarks" / "limits.py")], ROOT, None)
+    res["floors"] = json.loads(done.stdout.strip().splitlines()[-1])
     print(f"{'measure':28s} {'base':>10s} {'now':>10s} {'ratio':>8s}  target")
     h = res["held_segments_per_s"]
     print(f"{'held segments/s':28s} {h['base']:10.0f} {h['now']:10.0f} {h['ratio']:8.1f}  {h['target']}")
     for key in ("sweep_s", "report_shell_pendulum_s", "report_all_s"):
-        r = res[key]
-        print(f"{key:28s} {r['base']:10.1f} {r['now']:10.1f} {r['now_over_base']:8.2f}  {r['target']}")
+        r, floor = res[key], res["floors"][key]["floor_s"]
+        print(f"{key:28s} {r['base']:10.1f} {r['now']:10.1f} {r['now_over_base']:8.2f}  {r['target']}"
+              f"  (floor {floor:.1f} s: now is {r['now'] / floor:.1f}x the floor)")
     if "tests" in res:
         t = res["tests"]
         print(f"{'tests (common ids) s':28s} {t['base_s']:10.1f} {t['now_s']:10.1f} "
