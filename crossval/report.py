@@ -81,6 +81,11 @@ def summary(report: Report) -> dict:
     }
 
 
+def _import_figures() -> None:
+    """matplotlib, imported while the workers simulate (the figures need it, they do not)."""
+    import crossval.core.figures  # noqa: F401
+
+
 def build(names, out_dir: Path, *, jobs: int, variants: bool, progress=None, log=None,
           animations: bool = False) -> Report:
     """Run the systems (and the variants) on one pool and assemble the report.
@@ -115,7 +120,8 @@ def build(names, out_dir: Path, *, jobs: int, variants: bool, progress=None, log
 
     # the systems' simulations first (their figures are drawn while the variants run)
     run_many(plans, jobs, on_result, progress, ranks=[0 if i < len(systems) else 1
-                                                      for i in range(len(plans))])
+                                                      for i in range(len(plans))],
+             after_fork=_import_figures)
     out = [sections[i] for i in range(len(systems))]
     if variants:
         results = iter(variant_results[i] for i in sorted(variant_results))

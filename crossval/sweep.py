@@ -296,10 +296,23 @@ def _execute(tasks, jobs, client, progress):
             if progress:
                 progress(f"variant {len(out)}/{len(tasks)}")
         return out
-    from .core.parallel import run_tasks
+    from functools import partial
+
+    from .core import scheduler
     count = iter(range(1, len(tasks) + 1))
-    return run_tasks(_run_variant, tasks, jobs,
-                     (lambda t: progress(f"variant {next(count)}/{len(tasks)}")) if progress else None)
+    done = scheduler.execute(
+        [scheduler.Job(i, partial(_run_variant, t)) for i, t in enumerate(tasks)], jobs,
+        (lambda key, value, s: progress(f"variant {next(count)}/{len(tasks)}")) if progress else None,
+        after_fork=_import_plots)
+    for value in done.values():
+        if isinstance(value, scheduler.Failed):
+            raise value.error
+    return [done[i] for i in range(len(tasks))]
+
+
+def _import_plots() -> None:
+    """matplotlib, imported while the workers simulate (the plots need it, they do not)."""
+    import crossval.sweep_plots  # noqa: F401
 
 
 def _write(folder: Path, rows, limits, axes, system: str, scenario: str, base: Path, jobs,

@@ -108,4 +108,16 @@ def test_run_many_gives_a_failed_plan_its_exception_and_completes_the_others(tmp
     results = run_many([bad, good], 2)
     assert isinstance(results[0], RuntimeError)
     assert results[1].records and all(r.passed for r in results[1].records)
-    assert scheduler._JOBS            # the table the workers read was set
+
+
+def _nested(x, **needed):
+    """A job that runs a pool-less execute of its own (a sweep variant's harness run does)."""
+    inner = execute([Job("a", partial(_value, x)), Job("b", partial(_value, 2 * x))], 1)
+    return inner["a"] + inner["b"]
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_nested_execute_in_a_job_leaves_the_outer_table_alone(jobs):
+    out = execute([Job(i, partial(_nested, float(i))) for i in range(6)], jobs)
+    assert out == {i: 3.0 * i for i in range(6)}
+    assert scheduler._JOBS == []           # the workers' table is restored after the pool

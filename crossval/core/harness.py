@@ -215,13 +215,16 @@ def run(system: System, mjcfs: Sequence[str | Path] | None = None,
 def run_many(plans: Sequence[Plan], jobs: int = 1,
              on_result: Callable[[int, RunResult | BaseException], None] | None = None,
              progress: Callable[[str], None] | None = None,
-             ranks: Sequence[int] | None = None) -> list[RunResult | BaseException]:
+             ranks: Sequence[int] | None = None,
+             after_fork: Callable[[], None] | None = None) -> list[RunResult | BaseException]:
     """Run several plans on one pool; a run's checks run in the pool too.
 
     ``on_result(i, result)`` is called in this process as soon as plan ``i``
     is complete, while the others are still simulating (judge, draw, write).
     ``ranks[i]`` orders the plans' simulations (lower first; longest first
     within a rank): rank the plans whose results are wanted early lower.
+    ``after_fork()`` runs here once the workers are running (see
+    :func:`crossval.core.scheduler.execute`).
     A plan one of whose simulations raised gets that exception as its result;
     the others complete.  ``wall_s`` of each result is the sum of its
     simulations' and checks' own run times (the pool is shared).
@@ -265,7 +268,8 @@ def run_many(plans: Sequence[Plan], jobs: int = 1,
 
     failed: dict[int, scheduler.Failed] = {}
     try:
-        scheduler.execute(jobs_list, jobs, done_one, skip=lambda key: key[0] in failed)
+        scheduler.execute(jobs_list, jobs, done_one, skip=lambda key: key[0] in failed,
+                          after_fork=after_fork)
     finally:
         if finisher:
             finisher.close()

@@ -47,10 +47,11 @@ class Failed:
     error: BaseException
 
 
-def _work(index: int, needed: dict) -> tuple[Any, float]:
+def _work(index: int, needed: dict, table: list | None = None) -> tuple[Any, float]:
+    """Run job ``index`` of ``table`` (default: the table the workers inherited)."""
     start = time.perf_counter()
     try:
-        value = _JOBS[index].fn(**needed)
+        value = (_JOBS if table is None else table)[index].fn(**needed)
     except Exception as exc:             # noqa: BLE001 - returned to the caller, who decides
         value = Failed(exc)
     return value, time.perf_counter() - start
@@ -62,13 +63,17 @@ class Skipped(Exception):
 
 def execute(jobs_list: list[Job], jobs: int = 1,
             on_done: Callable[[Hashable, Any, float], None] | None = None,
-            skip: Callable[[Hashable], bool] | None = None) -> dict[Hashable, Any]:
+            skip: Callable[[Hashable], bool] | None = None,
+            after_fork: Callable[[], None] | None = None) -> dict[Hashable, Any]:
     """Run every job; return ``{key: result}`` (a :class:`Failed` for a job that raised).
 
     ``on_done(key, result, seconds)`` is called in this process after each job,
     in completion order.  A job whose need failed is not run: its result is
     that need's :class:`Failed`; nor is a job for which ``skip(key)`` is true
-    when it would start (``Failed(Skipped())``).
+    when it would start (``Failed(Skipped())``).  ``after_fork()`` is called once in
+    this process as soon as the workers are running (at once without a pool): work
+    the parent needs later and the workers do not, such as importing matplotlib,
+    done while they simulate.
     """
     global _JOBS
     keys = [j.key for j in jobs_list]
@@ -104,8 +109,9 @@ def execute(jobs_list: list[Job], jobs: int = 1,
         if on_done:
             on_done(jobs_list[i].key, value, seconds)
 
-    _JOBS = jobs_list
     if jobs <= 1 or len(jobs_list) <= 1:
+        if after_fork:
+            after_fork()
         while pending:
             before = len(pending)
             batch = ready(1)
@@ -115,9 +121,18 @@ def execute(jobs_list: list[Job], jobs: int = 1,
                 if skip is not None and skip(jobs_list[i].key):
                     finish(i, Failed(Skipped(jobs_list[i].key)), 0.0)
                 else:
-                    finish(i, *_work(i, needed))
+                    finish(i, *_work(i, needed, jobs_list))
         return done
     workers = min(jobs, len(jobs_list))
+    outer, _JOBS = _JOBS, jobs_list        # what the forked workers look up; restored below
+    try:
+        _pool_loop(jobs_list, workers, pending, ready, finish, after_fork)
+    finally:
+        _JOBS = outer
+    return done
+
+
+def _pool_loop(jobs_list, workers, pending, ready, finish, after_fork) -> None:
     with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork")) as pool:
         running = {}
         while pending or running:
@@ -126,6 +141,9 @@ def execute(jobs_list: list[Job], jobs: int = 1,
             # one then starts in its (rank, cost) place, not behind everything submitted
             for i, needed in ready(workers + 1 - len(running)):
                 running[pool.submit(_work, i, needed)] = i
+            if after_fork:                      # the first submission forked every worker
+                after_fork()
+                after_fork = None
             if not running:
                 if len(pending) == before:
                     raise ValueError("circular needs among jobs")
@@ -133,4 +151,3 @@ def execute(jobs_list: list[Job], jobs: int = 1,
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             for f in finished:
                 finish(running.pop(f), *f.result())
-    return done
