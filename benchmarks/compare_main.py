@@ -17,7 +17,7 @@ ratios):
 
 Each command runs ``--repeat`` times (default 2), base and now alternately, and
 the best of each is compared (the machine's noise is one-sided: it only slows
-a run down). ``benchmarks/limits.py`` then gives each command's floor (start-up
+a run down). ``benchmarks/bench_limits.py`` then gives each command's floor (start-up
 plus raw MuJoCo stepping of its steps over two cores): how far from the limit.
 """
 from __future__ import annotations
@@ -135,7 +135,7 @@ def main() -> dict:
                             "now_over_base": n / b if b else None, "target": "<= 0.6",
                             "base_suite_wall_s": per["base"][0], "now_suite_wall_s": per["now"][0],
                             "base_summary": per["base"][2], "now_summary": per["now"][2]}
-    _, done = run([PY, str(ROOT / "benchmarks" / "limits.py")], ROOT, None)
+    _, done = run([PY, str(ROOT / "benchmarks" / "bench_limits.py")], ROOT, None)
     res["floors"] = json.loads(done.stdout.strip().splitlines()[-1])
     print(f"{'measure':28s} {'base':>10s} {'now':>10s} {'ratio':>8s}  target")
     h = res["held_segments_per_s"]

@@ -1,6 +1,6 @@
 """The floor of issue 12's three commands: start-up plus raw MuJoCo stepping of their steps.
 
-    python benchmarks/limits.py [--jobs 2]
+    python benchmarks/bench_limits.py [--jobs 2]
 
 No command can be faster than the interpreter importing what every run needs
 (mujoco, numpy, numba) plus MuJoCo stepping the same number of steps of the
