@@ -121,3 +121,20 @@ def test_nested_execute_in_a_job_leaves_the_outer_table_alone(jobs):
     out = execute([Job(i, partial(_nested, float(i))) for i in range(6)], jobs)
     assert out == {i: 3.0 * i for i in range(6)}
     assert scheduler._JOBS == []           # the workers' table is restored after the pool
+
+
+def test_run_many_reraises_what_on_result_raised():
+    """on_result runs on the finisher thread with a pool; its exception reaches the caller."""
+    from crossval.core.harness import plan, run_many
+    from crossval.systems import get_system
+
+    system = get_system("shell_pendulum")
+    plans = [plan(system, scenarios=["open_loop"], quick=True) for _ in range(2)]
+    seen = []
+
+    def on_result(i, result):
+        seen.append(i)
+        raise ValueError(f"figure {i} broke")
+    with pytest.raises(ValueError, match="figure . broke"):
+        run_many(plans, 2, on_result=on_result)
+    assert len(seen) == 1                 # after the first failure the rest is not drawn

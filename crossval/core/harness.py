@@ -83,10 +83,6 @@ def select(system: System, params: Any, names: Sequence[str] | None, quick: bool
     return [available[n] for n in dict.fromkeys(names)]
 
 
-def _call(side: Side, needed: dict[str, Trajectory]):
-    return side.run(**needed)
-
-
 def execute(tasks: list[tuple[str, Side]], jobs: int,
             progress: Callable[[str], None] | None) -> dict[tuple[str, str], Any]:
     """Run sides (a side after those it needs, longest first) on one pool; ``{(group, label): result}``."""
@@ -270,9 +266,12 @@ def run_many(plans: Sequence[Plan], jobs: int = 1,
     try:
         scheduler.execute(jobs_list, jobs, done_one, skip=lambda key: key[0] in failed,
                           after_fork=after_fork)
-    finally:
-        if finisher:
-            finisher.close()
+    except BaseException:
+        if finisher:                # an interrupt: drop what is queued, do not mask the error
+            finisher.close(cancel=True)
+        raise
+    if finisher:
+        finisher.close()
     return results
 
 
@@ -287,13 +286,14 @@ class _Finisher:
     def __init__(self, fn):
         import queue
         self._fn, self._queue, self._error, self._thread = fn, queue.Queue(), None, None
+        self._cancelled = False
 
     def _loop(self):
         while True:
             item = self._queue.get()
             if item is None:
                 return
-            if self._error is None:
+            if self._error is None and not self._cancelled:
                 try:
                     self._fn(*item)
                 except BaseException as exc:       # noqa: BLE001 - re-raised by close()
@@ -306,11 +306,13 @@ class _Finisher:
             self._thread.start()
         self._queue.put(args)
 
-    def close(self):
+    def close(self, cancel: bool = False):
+        """Wait for the thread; ``cancel``: skip what is still queued and raise nothing."""
+        self._cancelled = cancel
         if self._thread is not None:
             self._queue.put(None)
             self._thread.join()
-        if self._error is not None:
+        if self._error is not None and not cancel:
             raise self._error
 
 
