@@ -300,13 +300,10 @@ def _execute(tasks, jobs, client, progress):
 
     from .core import scheduler
     count = iter(range(1, len(tasks) + 1))
-    done = scheduler.execute(
+    done = scheduler.raise_failed(scheduler.execute(
         [scheduler.Job(i, partial(_run_variant, t)) for i, t in enumerate(tasks)], jobs,
         (lambda key, value, s: progress(f"variant {next(count)}/{len(tasks)}")) if progress else None,
-        after_fork=_import_plots)
-    for value in done.values():
-        if isinstance(value, scheduler.Failed):
-            raise value.error
+        after_fork=_import_plots))
     return [done[i] for i in range(len(tasks))]
 
 

@@ -86,11 +86,8 @@ def select(system: System, params: Any, names: Sequence[str] | None, quick: bool
 def execute(tasks: list[tuple[str, Side]], jobs: int,
             progress: Callable[[str], None] | None) -> dict[tuple[str, str], Any]:
     """Run sides (a side after those it needs, longest first) on one pool; ``{(group, label): result}``."""
-    out = scheduler.execute(_jobs(0, tasks), jobs,
-                            (lambda key, value, s: progress(key[2])) if progress else None)
-    for value in out.values():
-        if isinstance(value, scheduler.Failed):
-            raise value.error
+    out = scheduler.raise_failed(scheduler.execute(
+        _jobs(0, tasks), jobs, (lambda key, value, s: progress(key[2])) if progress else None))
     return {(g, label): v for (_, g, label), v in out.items()}
 
 

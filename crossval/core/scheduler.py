@@ -57,6 +57,14 @@ def _work(index: int, needed: dict, table: list | None = None) -> tuple[Any, flo
     return value, time.perf_counter() - start
 
 
+def raise_failed(done: dict[Hashable, Any]) -> dict[Hashable, Any]:
+    """``done`` itself if no job failed; else raise the first failed job's exception."""
+    for value in done.values():
+        if isinstance(value, Failed):
+            raise value.error
+    return done
+
+
 class Skipped(Exception):
     """A job not started because ``skip(key)`` said so (its run already failed)."""
 
