@@ -82,6 +82,15 @@ for name in json.loads(sys.argv[3]):
 print(json.dumps(report))
 '''
 
+_CHECKS = _SPY + r'''
+from crossval.systems import get_system
+
+s = get_system(json.loads(sys.argv[3])[0])
+paths = s.model_paths()
+s.checks(s.combine([(f, s.load(f)) for f in paths]), paths, False)
+print(json.dumps({m: first.get(m, ["(no chain recorded)"]) for m in sorted(heavy_loaded())}))
+'''
+
 _IMPORT = _SPY + r'''
 from crossval.systems import get_system
 
@@ -121,6 +130,14 @@ def warm_run() -> dict:
 def test_quick_run_on_warm_caches_imports_no_heavy_module(warm_run, system):
     found = {m: chain for m, chain in warm_run[system].items() if m not in NEEDED.get(system, {})}
     assert not found, f"{system}: " + _explain(found)
+
+
+def test_the_shell_pendulums_cached_derivation_checks_import_no_sympy():
+    """The full report's checks of the shell pendulum (the print against the derivation), served
+    from a warm cache: they read records back and derive nothing."""
+    _child(_CHECKS, ("shell_pendulum",))             # warms the cache (a cold one derives)
+    found = _child(_CHECKS, ("shell_pendulum",))
+    assert "sympy" not in found, _explain(found)
 
 
 def test_the_cache_key_keeps_sympys_version():

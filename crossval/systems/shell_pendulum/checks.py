@@ -4,9 +4,6 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from analytic.shell_pendulum.derivation import compare_with_handbook, energy_route_mismatch
-from analytic.shell_pendulum.formulations import FORMULATIONS
-from analytic.shell_pendulum.handbook import OCR_FIXES
 from crossval.core.contract import Checks
 from crossval.core.records import Erratum, Tolerance, judge
 
@@ -29,6 +26,10 @@ def cached_derivation_checks() -> Checks:
 
 def derivation_checks() -> Checks:
     """Derived vs printed entries of Appendix 1, and the energy route check, as records too."""
+    # sympy: imported on a cache miss only (see cached_derivation_checks)
+    from analytic.shell_pendulum.derivation import compare_with_handbook, energy_route_mismatch
+    from analytic.shell_pendulum.formulations import FORMULATIONS
+    from analytic.shell_pendulum.handbook import OCR_FIXES
     rows: list[Erratum] = []
     records = []
     for name in FORMULATIONS:
