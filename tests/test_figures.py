@@ -141,6 +141,16 @@ def test_unicode_log_labels_read_as_matplotlibs():
         assert [m.replace("^{", "").replace("}", "") for m in math] == plain
 
 
+def test_a_log_axis_over_many_decades_keeps_its_major_ticks_only(tmp_path):
+    fig, (wide, narrow) = F.new_figure(2, 1, size=(6, 6))
+    wide.semilogy([0, 1], [1e-17, 1e-7])
+    narrow.semilogy([0, 1], [1e-3, 1e-1])
+    F.save(fig, tmp_path, "ticks.png")
+    assert len(wide.yaxis.get_minorticklocs()) == 0 and len(wide.yaxis.get_majorticklocs()) >= 5
+    assert len(narrow.yaxis.get_minorticklocs()) > 0          # two decades: minor ticks kept
+    assert (tmp_path / "ticks.png").stat().st_size > 0
+
+
 def test_layout_check_catches_overlap_clipping_and_a_covered_suptitle():
     fig, axs = F.new_figure(2, 1, size=(6, 5), hgap=0.05)
     for a in axs:

@@ -61,10 +61,17 @@ def new_figure(rows: int = 1, cols: int = 1, size=(8, 4.5), **margins):
     return plt.subplots(rows, cols, figsize=size, gridspec_kw=grid)
 
 
+#: a log axis spanning more decades than this gets no minor ticks (nor minor grid lines)
+MINOR_TICK_DECADES = 6
+
+
 def save(fig, out_dir: Path, name: str) -> str:
     """Write ``fig`` as ``out_dir/name`` (PNG), close it, return ``name``.
 
-    The default log-axis tick labels are drawn as plain text (:func:`unicode_log_labels`).
+    The default log-axis tick labels are drawn as plain text (:func:`unicode_log_labels`),
+    and a log axis over more than :data:`MINOR_TICK_DECADES` decades keeps its major ticks
+    only: eight minor lines per decade across a 1e-17 ... 1e-7 difference panel are
+    clutter, and creating their ticks was 40 % of a report figure's drawing time.
     """
     _plain_log_labels(fig)
     fig.savefig(Path(out_dir) / name, dpi=DPI)
@@ -76,6 +83,14 @@ def _plain_log_labels(fig) -> None:
     for ax in fig.axes:
         for a in (ax, *ax.child_axes):
             unicode_log_labels(a)
+            for axis, lim in ((a.xaxis, a.get_xlim), (a.yaxis, a.get_ylim)):
+                if axis.get_scale() == "log" and _decades(lim()) > MINOR_TICK_DECADES:
+                    axis.set_minor_locator(NullLocator())
+
+
+def _decades(lim) -> float:
+    lo, hi = sorted(abs(float(v)) for v in lim)
+    return float(np.log10(hi / lo)) if lo > 0 and np.isfinite(hi / lo) else 0.0
 
 
 def layout_problems(fig, slack: float = 1.0) -> list[str]:
