@@ -1,4 +1,4 @@
-"""Command line: ``crossval report``, ``run``, ``sweep`` and ``models``.
+"""Command line: ``crossval report``, ``run``, ``sweep``, ``animate``, ``models`` and ``cache``.
 
 Exit status: 0 all judged cases pass, 1 some case fails its tolerance,
 2 bad input (unknown system or scenario, unusable MJCF, simulation error),
@@ -32,6 +32,7 @@ examples:
   crossval run shell_pendulum --scenario open_loop --input my_torque.csv
   crossval sweep shell_pendulum --set pendulum.mass=1:4:7 --out sweep_mass --jobs 2
   crossval sweep shell_pendulum --set shell.radius=0.2:0.3:3 --set pendulum.ipos[2]=-0.05:-0.1:3
+  crossval cache --prune 30                         drop derivations no run used for 30 days
 
 An MJCF variant is run with its own parameters: the analytic models read masses,
 inertias, radius, pendulum offset and damping from the file. A file the analytic
@@ -129,6 +130,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("models", help="list the bundled MJCF files (copy one to study a variant)",
                    description="List every system's bundled MJCF files and the shipped variants, "
                                "with their paths.")
+    from . import cache_command
+    cache_command.add_parser(sub)
     return p
 
 
@@ -232,6 +235,9 @@ def main(argv: list[str] | None = None) -> int:
             return _models()
         if args.command == "animate":
             return _animate(args, progress)
+        if args.command == "cache":
+            from . import cache_command
+            return cache_command.run(args)
         return _run(args, progress)
     except OutsideAnalyticModel as exc:
         progress.close()

@@ -15,7 +15,7 @@ from scipy.integrate import ode
 from scipy.linalg import expm
 
 from analytic.held import HeldIntegrationError, PeriodIntegrator, integrate_held, integrate_period
-from analytic.held import codegen
+from analytic.held import codegen, store
 from analytic.held.tableaus import DOP853, DOPRI5
 
 X, V, Y, U, W, C = sp.symbols("x v y u w c", real=True)
@@ -270,41 +270,41 @@ def test_compiled_rhs_equals_lambdified_for_every_formulation(shell):
 
 # -- the cache ---------------------------------------------------------------------------
 def test_cache_location_rules(monkeypatch, tmp_path):
-    monkeypatch.setenv(codegen.ENV_VAR, str(tmp_path / "mine"))
-    assert codegen.cache_dir() == tmp_path / "mine"
-    monkeypatch.delenv(codegen.ENV_VAR)
+    monkeypatch.setenv(store.ENV_VAR, str(tmp_path / "mine"))
+    assert store.cache_dir() == tmp_path / "mine"
+    monkeypatch.delenv(store.ENV_VAR)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
-    assert codegen.cache_dir() == tmp_path / "xdg" / "rolling-crossval"
+    assert store.cache_dir() == tmp_path / "xdg" / "rolling-crossval"
 
 
 def test_cache_hit_miss_and_corruption(monkeypatch, tmp_path):
-    monkeypatch.setenv(codegen.ENV_VAR, str(tmp_path))
+    monkeypatch.setenv(store.ENV_VAR, str(tmp_path))
     calls = []
 
     def build():
         calls.append(1)
         return "value = 1\n"
-    first = codegen.cached("key A", build, tag="t")
-    again = codegen.cached("key A", build, tag="t")
+    first = store.cached("key A", build, tag="t")
+    again = store.cached("key A", build, tag="t")
     assert first.built and not again.built and again.text == "value = 1\n" and len(calls) == 1
-    other = codegen.cached("key B", build, tag="t")
+    other = store.cached("key B", build, tag="t")
     assert other.path != first.path and other.built
     # a corrupted body fails its hash check and is rebuilt, never served
     raw = first.path.read_text()
     first.path.write_text(raw.replace("value = 1", "value = 2"))
-    fixed = codegen.cached("key A", build, tag="t")
+    fixed = store.cached("key A", build, tag="t")
     assert fixed.built and fixed.text == "value = 1\n" and len(calls) == 3
     first.path.write_text("garbage without header")
-    assert codegen.cached("key A", build, tag="t").built
+    assert store.cached("key A", build, tag="t").built
     assert not list(tmp_path.glob("*.tmp"))           # atomic writes leave no temporaries
 
 
 def test_changed_expression_gives_new_key_and_code(monkeypatch, tmp_path):
-    monkeypatch.setenv(codegen.ENV_VAR, str(tmp_path))
+    monkeypatch.setenv(store.ENV_VAR, str(tmp_path))
     args = ([X], [U], [W])
     k1 = codegen.rhs_key_source([-W * X + U], *args)
     k2 = codegen.rhs_key_source([-W * X + 2 * U], *args)
-    assert codegen.key_of(k1) != codegen.key_of(k2)
+    assert store.key_of(k1) != store.key_of(k2)
     f1 = codegen.compile_rhs([-W * X + U], *args, tag="tchg")
     f2 = codegen.compile_rhs([-W * X + 2 * U], *args, tag="tchg")
     out1, out2 = np.empty(1), np.empty(1)
@@ -324,4 +324,4 @@ def test_shell_pendulum_key_covers_the_derivation():
     from analytic.shell_pendulum import compiled, derivation, numeric
     key = compiled._key_source("C")
     assert inspect.getsource(derivation) in key and inspect.getsource(numeric) in key
-    assert codegen.key_of(key) != codegen.key_of(compiled._key_source("D"))
+    assert store.key_of(key) != store.key_of(compiled._key_source("D"))

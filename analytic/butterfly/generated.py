@@ -4,7 +4,7 @@ The sympy derivations of :mod:`.reduced` (model 1, both rolling-term variants) a
 :mod:`.excess` (model 2) take seconds; their numeric functions are printed once, with the
 common subexpressions and the printer of ``sympy.lambdify(..., modules="math", cse=True)``
 (the same text, so the same values: tested), into modules kept by
-:func:`analytic.held.codegen.cached`:
+:func:`analytic.held.store.cached`:
 
 ``butterfly_<group>_py``   plain Python (``math``): the Python backend, the sliding phase and
                            the checks; executed from the verified text
@@ -38,7 +38,8 @@ from functools import lru_cache
 import numpy as np
 
 from analytic.held.abi import RHS_SIGNATURE_TEXT
-from analytic.held.codegen import CacheEntry, cached, load_rhs, package_key_source
+from analytic.held.codegen import load_rhs, package_key_source
+from analytic.held.store import CacheEntry, cached
 
 GROUPS = ("model1_centre", "model1_outline", "model2")
 FLAVOURS = ("py", "nb")

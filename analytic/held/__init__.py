@@ -9,7 +9,8 @@ call per right-hand-side evaluation; here both run in compiled code:
 * :mod:`.kernels`  -- the numba kernels (Hairer's DOP853/DOPRI5 control, RK4);
 * :mod:`.loop`     -- Python entry points :func:`integrate_held`, :class:`PeriodIntegrator`,
   :func:`integrate_period` and :class:`HeldIntegrationError`;
-* :mod:`.codegen`  -- numba source from sympy expressions, with a verified disk cache.
+* :mod:`.codegen`  -- numba source from sympy expressions;
+* :mod:`.store`    -- the verified disk cache that keeps it (and cached checks): keys, use, pruning.
 
 Importing this package does not compile anything; the kernels are loaded (from
 numba's cache, or compiled on a cold one) on first use.

@@ -1,23 +1,16 @@
-"""Numba source for right-hand sides from sympy expressions, with a verified disk cache.
+"""Numba source for right-hand sides from sympy expressions, kept in the verified disk cache.
 
 ``rhs_source`` prints ``dx/dt = f(t, x, u, p)`` (common subexpressions
 eliminated, ``math`` functions) as a module with one function
 ``rhs(t, x, u, p, out)`` under ``@numba.njit(RHS_SIGNATURE_TEXT, cache=True)``.
-``cached`` keeps such text on disk under a key, and ``load_rhs`` imports the
-file, so that numba's own cache (``__pycache__`` beside the file) applies too:
-a warm start neither derives nor compiles.
-
-Cache rules
------------
-* Folder: ``$CROSSVAL_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/rolling-crossval``,
-  else ``~/.cache/rolling-crossval``.
-* Key: SHA-256 of a *key source* string that must contain everything the
-  text depends on (for ``compile_rhs``: the ``srepr`` of the expressions and
-  symbols, the generator's own source, the sympy, numba and Python
-  versions), so a changed derivation can never be served stale code.
-* Integrity: the first line of every file holds the SHA-256 of the rest; a
-  file that does not match is rebuilt, never used.
-* Writes are atomic: a temporary file in the same folder, then ``os.replace``.
+:func:`analytic.held.store.cached` keeps such text on disk under a key (its
+rules: :mod:`analytic.held.store`), and ``load_rhs`` imports the file, so that
+numba's own cache (``__pycache__`` beside the file) applies too: a warm start
+neither derives nor compiles.  The key sources made here contain everything
+the text depends on: for ``compile_rhs`` the ``srepr`` of the expressions and
+symbols, for ``package_key_source`` the whole text of the derivation's
+modules; both add the generator's own source and the sympy, numba and Python
+versions (:func:`environment_key`).
 
 sympy is imported only by the functions that print or hash expressions
 (``rhs_source``, ``rhs_key_source``, ``compile_rhs``): a warm start, which
@@ -26,113 +19,21 @@ through the installed distribution's metadata).
 """
 from __future__ import annotations
 
-import hashlib
 import importlib.metadata
 import importlib.util
 import inspect
-import os
 import platform
 import sys
-import tempfile
-from dataclasses import dataclass
-from pathlib import Path
 from functools import cache
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numba
 
 from .abi import RHS_SIGNATURE_TEXT
+from .store import CacheEntry, cached
 
 if TYPE_CHECKING:
     import sympy as sp
-
-ENV_VAR = "CROSSVAL_CACHE_DIR"
-_HEADER = "# rolling-crossval cache, sha256 of the rest: "
-
-
-def cache_dir() -> Path:
-    """The cache folder (see module docstring); created if missing."""
-    env = os.environ.get(ENV_VAR)
-    if env:
-        root = Path(env)
-    else:
-        base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-        root = Path(base) / "rolling-crossval"
-    root.mkdir(parents=True, exist_ok=True)
-    return root
-
-
-def key_of(key_source: str) -> str:
-    """Hex SHA-256 of ``key_source``."""
-    return hashlib.sha256(key_source.encode()).hexdigest()
-
-
-@dataclass(frozen=True)
-class CacheEntry:
-    """A verified cache file: ``path``, its ``text`` (without the header), ``key``,
-    and ``built``: True if ``build`` ran on this call (missing or corrupted file)."""
-
-    path: Path
-    text: str
-    key: str
-    built: bool
-
-
-def _digest(text: str) -> str:
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
-def _read_verified(path: Path) -> str | None:
-    try:
-        raw = path.read_text()
-    except (OSError, UnicodeDecodeError):
-        return None
-    head, sep, body = raw.partition("\n")
-    if not sep or not head.startswith(_HEADER) or head[len(_HEADER):] != _digest(body):
-        return None
-    return body
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(_HEADER + _digest(text) + "\n" + text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def cached(key_source: str, build: Callable[[], str], *, tag: str = "gen",
-           suffix: str = ".py") -> CacheEntry:
-    """Text for ``key_source`` from the cache, or from ``build()`` (then stored).
-
-    Parameters
-    ----------
-    key_source : str
-        Everything the text depends on; hashed into the file name.
-    build : callable () -> str
-        Produces the text on a miss or when the stored file fails its check.
-    tag : str
-        File-name prefix (letters, digits, underscores: generated modules
-        are imported under it).
-    suffix : str
-        File-name extension.
-    """
-    if not tag.isidentifier():
-        raise ValueError(f"tag must be an identifier, got {tag!r}")
-    key = key_of(key_source)
-    path = cache_dir() / f"{tag}_{key[:40]}{suffix}"
-    text = _read_verified(path)
-    if text is not None:
-        return CacheEntry(path, text, key, False)
-    text = build()
-    if not isinstance(text, str):
-        raise TypeError(f"build() must return str, got {type(text).__name__}")
-    _write_atomic(path, text)
-    return CacheEntry(path, text, key, True)
-
 
 def load_rhs(entry: CacheEntry):
     """Import the generated module of ``entry`` and return its compiled ``rhs``.

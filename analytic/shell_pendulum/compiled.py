@@ -29,7 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from analytic.held import PeriodIntegrator, integrate_held
-from analytic.held.codegen import cached, load_rhs, package_key_source
+from analytic.held.codegen import load_rhs, package_key_source
+from analytic.held.store import cached
 
 from .simulate import observation
 

@@ -1,6 +1,6 @@
 """Disk cache of the Sphericle's derived artefacts (generated right-hand sides, sympy results).
 
-Everything goes through :func:`analytic.held.codegen.cached` (one folder, SHA-256
+Everything goes through :func:`analytic.held.store.cached` (one folder, SHA-256
 integrity header, atomic writes) under a key made of the name, the generator's
 environment (:func:`analytic.held.codegen.environment_key`: Python, sympy and numba
 versions and the generator's source) and the source text of every module of this
@@ -23,7 +23,8 @@ def key_source(name: str) -> str:
 
 def cached_rhs(name: str, build: Callable[[], str]):
     """The compiled ``rhs`` of the generated module text ``build()`` (numba's cache beside it)."""
-    from analytic.held.codegen import cached, load_rhs
+    from analytic.held.codegen import load_rhs
+    from analytic.held.store import cached
     return load_rhs(cached(key_source(f"rhs {name}"), build, tag=f"sphericle_{name}"))
 
 
@@ -31,7 +32,7 @@ def cached_sympy(name: str, derive: Callable[[], object]):
     """The sympy object ``derive()`` returns, stored as its ``srepr`` and read back."""
     import sympy as sp
 
-    from analytic.held.codegen import cached
+    from analytic.held.store import cached
     entry = cached(key_source(f"sympy {name}"), lambda: sp.srepr(derive()), tag=f"sphericle_{name}",
                    suffix=".txt")
     # the text is our own srepr, verified against its SHA-256 header by cached()

@@ -4,7 +4,7 @@ Checks such as "every printed formula against the derivation at seeded random
 states" are symbolic work whose result is a function of the source code, the
 parameters and the package versions only.  :func:`cached_checks` stores their
 records and errata rows as JSON in the project's verified cache
-(:func:`analytic.held.codegen.cached`: integrity hash, atomic writes) under the
+(:func:`analytic.held.store.cached`: integrity hash, atomic writes) under the
 SHA-256 of a *key source* that contains
 
 * the full text of every module of the packages named (the derivation, the
@@ -68,7 +68,7 @@ def cached_checks(tag: str, source: str, compute: Callable[[], Checks]) -> Check
     run with the same key source returns the stored ones, each record's note
     marked :data:`CACHED_NOTE`.
     """
-    from analytic.held.codegen import cached
+    from analytic.held.store import cached
 
     fresh: list[Checks] = []
 
