@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from crossval.core.errors import ModelError, SimulationError
-from crossval.core.modelcheck import (INF_BOUNDS, check_confined, check_finite_data,
-                                      check_finite_model, check_model_file, load_model,
-                                      nonfinite_fields, one_line)
+from crossval.core.modelcheck import (INF_BOUNDS, check_finite_data, check_finite_model, load_model,
+                                      nonfinite_fields)
+from crossval.core.modelfile import check_confined, check_model_file, one_line
 
 from conftest import MODELS  # noqa: E402
 from privileges import open_tmpdir, unprivileged  # noqa: E402

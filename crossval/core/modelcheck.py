@@ -1,13 +1,5 @@
-"""Checks that keep bad MJCF input from being taken for a result.
+"""Checks that keep a bad compiled model or a broken run from being taken for a result.
 
-* :func:`check_model_file` -- the path is a readable, non-empty regular file;
-  a missing file, a folder, an unreadable file and an empty file are each
-  named as such.
-* :func:`check_confined` -- every file the MJCF makes MuJoCo read
-  (``<include>``, mesh/hfield/skin/texture/flexcomp/model ``file*``
-  attributes, and the ``<compiler meshdir/texturedir/assetdir>`` prefixes)
-  lies inside the model's folder, so that a variant never reads, and a sweep
-  never copies, a file from elsewhere.
 * :func:`check_finite_model` -- every floating-point number of the compiled
   model is finite, except the one-sided bounds listed in :data:`INF_BOUNDS`.
   MuJoCo accepts ``solref="nan -4000"`` with only a printed warning, and the
@@ -16,227 +8,19 @@
   compiled model -- pair ``friction="nan 1"`` compiles as the default 1 --
   so :func:`load_model` also turns MuJoCo's compile-time warning into an error.
 * :func:`check_finite_data` -- NaN/inf in the simulation state.
-* :func:`one_line` -- MuJoCo's multi-line messages folded into one line.
-* :func:`load_model` -- all of the above around ``MjModel.from_xml_path``.
+* :func:`load_model` -- the file checks of :mod:`.modelfile` (readable, numbers
+  finite as written, includes and assets confined to the model's folder), then
+  ``MjModel.from_xml_path`` and the checks above.
 """
 from __future__ import annotations
 
 import os
-import re
-import stat
-import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from .errors import ModelError, SimulationError
-
-# ---------------------------------------------------------------------------------- messages
-_TINYXML = re.compile(r"Error=(\w+)\s+ErrorID=\d+\s+\(0x[0-9a-fA-F]+\)\s+Line number=(\d+)")
-
-
-def one_line(message: str) -> str:
-    """Fold a (MuJoCo) message into one line.
-
-    Lines are joined with ``"; "`` (a line ending in ``:`` just with a space),
-    runs of whitespace collapse, and tinyxml's ``Error=XML_ERROR_PARSING
-    ErrorID=15 (0xf) Line number=3`` becomes ``XML_ERROR_PARSING at line 3``.
-    """
-    out = ""
-    for line in str(message).splitlines():
-        line = " ".join(line.split())
-        if line:
-            out += ("" if not out else " " if out.endswith(":") else "; ") + line
-    return _TINYXML.sub(lambda m: f"{m[1]} at line {m[2]}", out)
-
-
-# ---------------------------------------------------------------------------------- the file
-def check_model_file(path: str | os.PathLike) -> Path:
-    """Refuse a model path that is missing, a folder, unreadable, special or empty.
-
-    Raises
-    ------
-    ModelError
-        Naming the file and which of these it is ("file not found", "is a
-        folder, not an MJCF file", "cannot be read (Permission denied)",
-        "is empty", ...).
-    """
-    p = Path(path)
-    try:
-        st = os.stat(p)
-    except FileNotFoundError:
-        broken = f" (broken symbolic link to {os.readlink(p)})" if p.is_symlink() else ""
-        raise ModelError(p, f"file not found{broken}") from None
-    except NotADirectoryError:
-        raise ModelError(p, "file not found (a part of the path is a file, not a folder)") from None
-    except OSError as exc:
-        raise ModelError(p, f"cannot be reached ({exc.strerror})") from None
-    if stat.S_ISDIR(st.st_mode):
-        raise ModelError(p, "is a folder, not an MJCF file")
-    if not stat.S_ISREG(st.st_mode):
-        raise ModelError(p, "is not a regular file")
-    try:
-        with open(p, "rb") as fh:
-            head = fh.read(4096)
-    except OSError as exc:
-        raise ModelError(p, f"cannot be read ({exc.strerror})") from None
-    if not head.strip() and st.st_size <= len(head):
-        raise ModelError(p, "is empty" if st.st_size == 0 else "is empty (only white space)")
-    return p
-
-
-# ---------------------------------------------------------------------- files it makes MuJoCo read
-# Which compiler folder prefixes a file attribute, as measured with MuJoCo 4.1
-# ("Error opening file" names the path tried): meshdir (else assetdir) for
-# mesh, hfield, skin and flexcomp; texturedir (else assetdir) for texture; none
-# for a <model> asset. An asset inside an included file is tried first below
-# the included file's folder, then without it; an <include> is tried first
-# beside the main file, then beside the including file. Every candidate that
-# exists is checked, so the order does not matter here.
-_DIR_OF = {"mesh": "meshdir", "hfield": "meshdir", "skin": "meshdir", "flexcomp": "meshdir",
-           "texture": "texturedir", "model": None}
-
-
-def _parse(file: Path, model: Path) -> ET.Element:
-    try:
-        return ET.parse(file).getroot()
-    except ET.ParseError as exc:
-        where = "" if file == model else f" in {file}"
-        raise ModelError(model, f"could not load the MJCF: XML syntax error{where}: "
-                                f"{one_line(str(exc))}") from None
-    except OSError as exc:
-        raise ModelError(model, f"cannot read {file} ({exc.strerror})") from None
-
-
-def _expand(model: Path, check, parents: dict | None = None) -> list[tuple[ET.Element, Path]]:
-    """Every element of the model and its includes, with the folder of the file it is in.
-
-    ``parents``, if given, is filled with each element's parent element.
-    """
-    out: list[tuple[ET.Element, Path]] = []
-    base = model.parent
-
-    def visit(file: Path, chain: tuple[Path, ...]) -> None:
-        root = _parse(file, model)
-        if parents is not None:
-            parents.update({c: p for p in root.iter() for c in p})
-        for el in root.iter():
-            out.append((el, file.parent))
-            if el.tag != "include" or "file" not in el.attrib:
-                continue
-            name = el.attrib["file"]
-            found = [c for c in dict.fromkeys((base / name, file.parent / name)) if c.is_file()]
-            for c in found:
-                check(f"<include file={name!r}>", c)
-            if found:
-                nxt = found[0].resolve()
-                if nxt in chain:
-                    raise ModelError(model, f"<include file={name!r}> includes itself ({nxt})")
-                visit(found[0], chain + (nxt,))
-
-    visit(model, (model.resolve(),))
-    return out
-
-
-_NONFINITE = ("nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity", "-infinity")
-
-
-def check_xml_numbers(path: str | os.PathLike) -> None:
-    """ModelError naming the element and attribute of a NaN or inf written in the MJCF.
-
-    MuJoCo does not always pass these on: a NaN pair friction compiles as the
-    default 1 with only a printed warning, so the file is read as the user wrote it.
-    """
-    model = Path(path)
-    parents: dict = {}
-    for el, _ in _expand(model, lambda what, target: None, parents):
-        for attr, value in el.attrib.items():
-            if any(tok.lower() in _NONFINITE for tok in value.split()):
-                name = el.attrib.get("name")
-                up = parents.get(el)
-                tag = lambda e: f"<{e.tag}" + (  # noqa: E731
-                    f" name={e.attrib['name']!r}" if "name" in e.attrib else "") + ">"
-                what = (tag(up) if up is not None else "") + tag(el)
-                raise ModelError(model, f"{what} {attr}={value!r} holds a value that is not a "
-                                        "finite number")
-
-
-def _inside(model: Path, what: str, target: Path) -> None:
-    root = model.parent.resolve()
-    real = Path(target).resolve()
-    if real != root and root not in real.parents:
-        raise ModelError(model, f"{what} resolves to {real}, outside the model's folder {root}; "
-                                "copy the file into that folder")
-
-
-def check_confined(path: str | os.PathLike, allow_outside: bool = False) -> tuple[Path, ...]:
-    """Check that every file the MJCF refers to lies inside its folder (or subfolders).
-
-    Parameters
-    ----------
-    path : str or Path
-        The main MJCF file.
-    allow_outside : bool
-        Only list the files, refuse nothing outside (syntax errors still raise).
-
-    Returns
-    -------
-    tuple of Path
-        The existing files referred to (includes and assets), resolved.
-
-    Raises
-    ------
-    ModelError
-        Naming the attribute and the resolved path of the first file outside,
-        a compiler folder outside, an include cycle, or an XML syntax error
-        (one line, with its line and column).
-    """
-    model = Path(path)
-    check = (lambda what, p: None) if allow_outside else (lambda what, p: _inside(model, what, p))
-    elements = _expand(model, check)
-    base = model.parent
-    dirs: dict[str, str] = {}
-    strip = False
-    for el, _ in elements:                       # the last value in document order wins
-        if el.tag == "compiler":
-            dirs.update({k: el.attrib[k] for k in ("meshdir", "texturedir", "assetdir")
-                         if k in el.attrib})
-            strip = el.attrib.get("strippath", str(strip)).lower() == "true"
-    for key, value in dirs.items():
-        check(f"<compiler {key}={value!r}>", base / value)
-    found: list[Path] = []
-    for el, folder in elements:
-        if el.tag == "include":
-            found += [c.resolve() for c in {base / el.attrib.get("file", ""),
-                                            folder / el.attrib.get("file", "")} if c.is_file()]
-            continue
-        for attr, value in el.attrib.items():
-            if not attr.startswith("file"):
-                continue
-            for c in _candidates(el.tag, value, dirs, base, folder, strip):
-                if c.is_file():
-                    check(f"<{el.tag} {attr}={value!r}>", c)
-                    found.append(c.resolve())
-    return tuple(dict.fromkeys(found))
-
-
-def _candidates(tag: str, value: str, dirs: dict, base: Path, folder: Path, strip: bool):
-    key = _DIR_OF.get(tag, "all")
-    if key == "all":                             # an element not measured: every prefix
-        prefixes = [""] + list(dirs.values())
-    elif key is None:
-        prefixes = [""]
-    else:
-        prefixes = [dirs.get(key, dirs.get("assetdir", ""))]
-    names = [value] + ([Path(value).name] if strip else [])
-    sub = os.path.relpath(folder, base)
-    out = []
-    for pre in prefixes:
-        for name in names:
-            out += [base / pre / sub / name, base / pre / name]
-    return dict.fromkeys(out)
-
+from .modelfile import check_confined, check_model_file, check_xml_numbers, one_line
 
 # ------------------------------------------------------------------------- the compiled model
 # Fields where an infinite value is a legitimate *one-sided* bound: column 0
