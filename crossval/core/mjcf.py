@@ -37,7 +37,7 @@ ALLOW_OUTSIDE = "CROSSVAL_ALLOW_OUTSIDE_FILES"
 
 
 def load_model(path: str | Path) -> mujoco.MjModel:
-    """Compile an MJCF file with every check of :mod:`crossval.core.modelcheck` (and its file checks, :mod:`crossval.core.modelfile`).
+    """Compile an MJCF file with every check of :mod:`.modelfile` and :mod:`.modelcheck`.
 
     A missing, unreadable or empty file, an include or asset outside the model's
     folder, an XML/compile error, a MuJoCo compile warning and a NaN or inf in
