@@ -75,8 +75,9 @@ from pathlib import Path, PurePosixPath
 from .atomic import SIGNALS, _signals_deferred, _umask, replace_atomically
 from .atomic import atomic_write_bytes, atomic_write_text, check_writable_file  # noqa: F401
 from .errors import UsageError
+from .folder_contents import (MANIFEST, ancestors, foreign_entries, read_manifest, real_dirs,
+                              relative, scan)
 
-MANIFEST = ".crossval-manifest.json"
 _STAGING_MARK = ".crossval-staging"
 _FORMAT = 1
 _LISTED = 3          # foreign entries named in a refusal message
@@ -85,81 +86,6 @@ _MKDTEMP_SUFFIX = re.compile(r"[a-z0-9_]{8}")   # what tempfile.mkdtemp appends
 
 def _raise_exit(signum, frame):
     raise SystemExit(128 + signum)
-
-
-def _relative(name: str | os.PathLike) -> str:
-    """A normalized relative POSIX path inside a folder, or ValueError."""
-    rel = PurePosixPath(os.fspath(name))
-    if rel.is_absolute() or not rel.parts or any(p in ("..", ".", "") for p in rel.parts):
-        raise ValueError(f"not a plain relative path inside the output folder: {name!r}")
-    return rel.as_posix()
-
-
-def _walk(root: Path, enter):
-    """``(relative path, kind)`` of every entry under ``root``, kind one of ``"file"``, ``"dir"``,
-    ``"link"``, ``"other"`` or ``"unreadable"`` (a folder that cannot be listed). Symlinks are
-    never followed; a folder is entered only when ``enter(rel)`` is true."""
-    stack = [""]
-    while stack:
-        sub = stack.pop()
-        try:
-            entries = list(os.scandir(root / sub if sub else root))
-        except OSError:
-            yield sub or ".", "unreadable"
-            continue
-        for e in entries:
-            rel = f"{sub}/{e.name}" if sub else e.name
-            if e.is_symlink():
-                yield rel, "link"
-            elif e.is_dir(follow_symlinks=False):
-                yield rel, "dir"
-                if enter(rel):
-                    stack.append(rel)
-            else:
-                yield rel, "file" if e.is_file(follow_symlinks=False) else "other"
-
-
-def _scan(root: Path) -> tuple[set[str], list[str]]:
-    """Regular files under root, and anything else (links, FIFOs, unreadable folders)."""
-    files, other = set(), []
-    for rel, kind in _walk(root, lambda rel: True):
-        if kind == "file":
-            files.add(rel)
-        elif kind != "dir":
-            other.append(rel)
-    return files, other
-
-
-def _foreign_entries(root: Path, own: set[str]) -> list[str]:
-    """Entries of root that are not its own files or the folders holding them.
-
-    Only own folders are entered, so a foreign folder is named once and a
-    large foreign tree (``--out .`` in a project) is not walked.
-    """
-    ours = _ancestors(own)
-    bad = [rel for rel, kind in _walk(root, lambda rel: rel in ours)
-           if not (kind == "dir" and rel in ours)
-           and not (kind == "file" and (rel in own or rel == MANIFEST))]
-    return sorted(bad)
-
-
-def _ancestors(rels) -> set[str]:
-    return {p.as_posix() for r in rels for p in PurePosixPath(r).parents if p.parts}
-
-
-def _read_manifest(folder: Path) -> tuple[str | None, set[str], str]:
-    """(tool, own files, problem) of a folder's manifest; no manifest: (None, set(), "")."""
-    path = folder / MANIFEST
-    if not os.path.lexists(path):
-        return None, set(), ""
-    if path.is_symlink() or not path.is_file():
-        return None, set(), f"{MANIFEST} is not a regular file"
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-        files = {_relative(f) for f in doc["files"]}
-        return str(doc["tool"]), files - {MANIFEST}, ""
-    except (OSError, ValueError, KeyError, TypeError):
-        return None, set(), f"{MANIFEST} is unreadable"
 
 
 def _write_json(path: Path, doc: dict) -> None:
@@ -172,16 +98,6 @@ def _fsync(path: Path, directory: bool = False) -> None:
         os.fsync(fd)
     finally:
         os.close(fd)
-
-
-def _real_dirs(root: Path, rel: str) -> bool:
-    """Every folder on the way from root to rel's parent is absent or a real folder (no link)."""
-    p = root
-    for part in PurePosixPath(rel).parts[:-1]:
-        p = p / part
-        if os.path.lexists(p) and (p.is_symlink() or not p.is_dir()):
-            return False
-    return True
 
 
 class OutputFolder:
@@ -291,12 +207,12 @@ class OutputFolder:
             return
         if not os.access(t, os.W_OK | os.X_OK):
             self._fail("the folder is not writable")
-        tool, own, problem = _read_manifest(t)
+        tool, own, problem = read_manifest(t)
         notes = [problem] if problem else []
         if tool is not None and tool != self.tool:
             notes.append(f"it holds the output of {tool}")
             own = set()
-        foreign = _foreign_entries(t, own)
+        foreign = foreign_entries(t, own)
         if foreign and not self.force:
             shown = ", ".join(foreign[:_LISTED]) + (", ..." if len(foreign) > _LISTED else "")
             why = f" ({'; '.join(notes)})" if notes else ""
@@ -333,7 +249,7 @@ class OutputFolder:
         """Where to write ``name`` (a relative path, subfolders allowed) during the run."""
         if self.staging is None:
             raise RuntimeError("OutputFolder.path() outside an open, uncommitted folder")
-        rel = _relative(name)
+        rel = relative(name)
         if rel in (MANIFEST, _STAGING_MARK):
             raise ValueError(f"{rel} is reserved for the output folder itself")
         p = self.staging / rel
@@ -341,7 +257,7 @@ class OutputFolder:
         return p
 
     def _staged(self) -> list[str]:
-        files, other = _scan(self.staging)
+        files, other = scan(self.staging)
         if other:
             raise RuntimeError(f"only regular files can be committed, not {other[:_LISTED]}")
         return sorted(files - {_STAGING_MARK})
@@ -381,11 +297,11 @@ class OutputFolder:
     def _replace_files(self, new: list[str]) -> None:
         t = self.target
         self._check_path()
-        tool, own, _ = _read_manifest(t)
+        tool, own, _ = read_manifest(t)
         own = own if tool == self.tool else set()
-        if not self.force and _foreign_entries(t, own):
+        if not self.force and foreign_entries(t, own):
             self._keep_unsaved("entries it did not write appeared in the folder during the run")
-        clash = [r for r in new if not _real_dirs(t, r) or (os.path.lexists(t / r) and (
+        clash = [r for r in new if not real_dirs(t, r) or (os.path.lexists(t / r) and (
             r not in own or (t / r).is_symlink() or not (t / r).is_file()))]
         if clash:
             self._keep_unsaved(f"{len(clash)} new files would replace entries it did not write: "
@@ -394,10 +310,10 @@ class OutputFolder:
         for rel in new:
             (t / rel).parent.mkdir(parents=True, exist_ok=True)
             os.replace(self.staging / rel, t / rel)
-        keep = set(new) | _ancestors(new)
+        keep = set(new) | ancestors(new)
         for rel in sorted(own - set(new)):
             p = t / rel
-            if _real_dirs(t, rel) and p.is_file() and not p.is_symlink():
+            if real_dirs(t, rel) and p.is_file() and not p.is_symlink():
                 p.unlink()
             for d in PurePosixPath(rel).parents:          # emptied own subfolders
                 if d.parts and d.as_posix() not in keep:
