@@ -63,6 +63,10 @@ print(10000 / (time.perf_counter() - t))
 """
 
 
+#: the three commands measured, by their keys in the result
+COMMANDS = ("sweep_s", "report_shell_pendulum_s", "report_all_s")
+
+
 def run(cmd, cwd, tree: Path | None, timeout=3600) -> tuple[float, subprocess.CompletedProcess]:
     env = dict(os.environ)
     env.pop("PYTHONPATH", None)
@@ -87,6 +91,8 @@ def main() -> dict:
     ap.add_argument("--skip-tests", action="store_true")
     ap.add_argument("--repeat", type=int, default=2, help="runs of each command, best kept")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--only", choices=COMMANDS, default=None,
+                    help="measure this command alone (no held rate, tests or floors)")
     args = ap.parse_args()
     res: dict = {"base": args.base}
     with tempfile.TemporaryDirectory(prefix="crossval-base-") as tmp:
@@ -98,17 +104,20 @@ def main() -> dict:
         cli = [PY, "-m", "crossval.cli"]
 
         held = {}
-        for name, code in (("base", HELD_OLD), ("now", HELD_NEW)):
+        for name, code in () if args.only else (("base", HELD_OLD), ("now", HELD_NEW)):
             cwd, tree = trees[name]
             _, done = run([PY, "-c", code], cwd, tree)
             held[name] = float(done.stdout.strip().splitlines()[-1])
-        res["held_segments_per_s"] = held | {"ratio": held["now"] / held["base"], "target": ">= 10"}
+        if held:
+            res["held_segments_per_s"] = held | {"ratio": held["now"] / held["base"], "target": ">= 10"}
 
         for key, extra, target in (
                 ("sweep_s", ["sweep", "shell_pendulum", "--set", "pendulum.mass=1:3:8", "--jobs", "2"],
                  "base/now >= 5"),
                 ("report_shell_pendulum_s", ["report", "--system", "shell_pendulum"], "now/base <= 0.35"),
                 ("report_all_s", ["report"], "now/base <= 0.5")):
+            if args.only not in (None, key):
+                continue
             walls: dict[str, list[float]] = {"base": [], "now": []}
             for r in range(args.repeat):
                 for name, (cwd, tree) in trees.items():
@@ -121,7 +130,7 @@ def main() -> dict:
             res[key] = times | {"runs": walls, "now_over_base": times["now"] / times["base"],
                                 "target": target}
 
-        if not args.skip_tests:
+        if not (args.skip_tests or args.only):
             per = {}
             for name, (cwd, tree) in trees.items():
                 wall, done = run([PY, "-m", "pytest", "-q", "-p", "no:cacheprovider",
@@ -135,15 +144,18 @@ def main() -> dict:
                             "now_over_base": n / b if b else None, "target": "<= 0.6",
                             "base_suite_wall_s": per["base"][0], "now_suite_wall_s": per["now"][0],
                             "base_summary": per["base"][2], "now_summary": per["now"][2]}
-    _, done = run([PY, str(ROOT / "benchmarks" / "bench_limits.py")], ROOT, None)
-    res["floors"] = json.loads(done.stdout.strip().splitlines()[-1])
+    if not args.only:
+        _, done = run([PY, str(ROOT / "benchmarks" / "bench_limits.py")], ROOT, None)
+        res["floors"] = json.loads(done.stdout.strip().splitlines()[-1])
     print(f"{'measure':28s} {'base':>10s} {'now':>10s} {'ratio':>8s}  target")
-    h = res["held_segments_per_s"]
-    print(f"{'held segments/s':28s} {h['base']:10.0f} {h['now']:10.0f} {h['ratio']:8.1f}  {h['target']}")
-    for key in ("sweep_s", "report_shell_pendulum_s", "report_all_s"):
-        r, floor = res[key], res["floors"][key]["floor_s"]
+    if "held_segments_per_s" in res:
+        h = res["held_segments_per_s"]
+        print(f"{'held segments/s':28s} {h['base']:10.0f} {h['now']:10.0f} {h['ratio']:8.1f}  {h['target']}")
+    for key in (k for k in COMMANDS if k in res):
+        r = res[key]
+        floor = res["floors"][key]["floor_s"] if "floors" in res else None
         print(f"{key:28s} {r['base']:10.1f} {r['now']:10.1f} {r['now_over_base']:8.2f}  {r['target']}"
-              f"  (floor {floor:.1f} s: now is {r['now'] / floor:.1f}x the floor)")
+              + (f"  (floor {floor:.1f} s: now is {r['now'] / floor:.1f}x the floor)" if floor else ""))
     if "tests" in res:
         t = res["tests"]
         print(f"{'tests (common ids) s':28s} {t['base_s']:10.1f} {t['now_s']:10.1f} "

@@ -44,6 +44,12 @@ def test_parallel_results_equal_serial_and_needs_are_passed():
     assert execute(jobs, 2)["sum"] == 9.5
 
 
+def test_jobs_are_not_pickled_only_their_results():
+    """The workers get the job list through fork: a job may be a closure (a user's model)."""
+    jobs = [Job(i, (lambda i=i, **needed: 10 * i)) for i in range(4)]
+    assert execute(jobs, 2) == {i: 10 * i for i in range(4)}
+
+
 def test_parallel_runs_in_other_processes_and_reports_in_the_parent():
     seen = []
     out = execute([Job(i, _pid) for i in range(4)], 2, on_done=lambda k, v, s: seen.append(os.getpid()))
@@ -120,7 +126,7 @@ def _nested(x, **needed):
 def test_nested_execute_in_a_job_leaves_the_outer_table_alone(jobs):
     out = execute([Job(i, partial(_nested, float(i))) for i in range(6)], jobs)
     assert out == {i: 3.0 * i for i in range(6)}
-    assert scheduler._JOBS == []           # the workers' table is restored after the pool
+    assert scheduler._JOBS == []           # the parent's table is never set: workers get their own
 
 
 def test_run_many_reraises_what_on_result_raised():

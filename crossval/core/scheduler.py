@@ -4,9 +4,11 @@
 job starts as soon as the jobs it needs have finished (not in waves), the
 longest ready job first; one pool serves every job of a call, so the cores do
 not idle between scenarios, systems or variants.  The jobs themselves are not
-pickled: they are put in a module-level table before the pool forks and the
-workers look them up by index (only the trajectories a job needs, and its
-result, cross the process boundary).  Each job is a pure function of its inputs,
+pickled: the pool's initializer hands each forked worker the call's job list
+(a fork copies it; nothing is pickled), and the workers look jobs up by index
+(only the trajectories a job needs, and its result, cross the process
+boundary).  The parent's own state is not touched, so calls may nest (a job
+that runs an execute of its own) or run from two threads.  Each job is a pure function of its inputs,
 so the results are identical for every ``jobs`` (tests check this).
 
 While the workers simulate, the parent process is free: ``on_done(key, value)``
@@ -21,7 +23,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from typing import Any, Callable, Hashable
 
-#: the jobs of the current :func:`execute` call (read by the forked workers)
+#: in a worker: the job list of the pool that forked it (set by :func:`_install`)
 _JOBS: list["Job"] = []
 
 
@@ -47,8 +49,14 @@ class Failed:
     error: BaseException
 
 
+def _install(table: list["Job"]) -> None:
+    """A worker's initializer: the job list its pool runs (inherited through fork, not pickled)."""
+    global _JOBS
+    _JOBS = table
+
+
 def _work(index: int, needed: dict, table: list | None = None) -> tuple[Any, float]:
-    """Run job ``index`` of ``table`` (default: the table the workers inherited)."""
+    """Run job ``index`` of ``table`` (default: the list this worker's pool installed)."""
     start = time.perf_counter()
     try:
         value = (_JOBS if table is None else table)[index].fn(**needed)
@@ -83,7 +91,6 @@ def execute(jobs_list: list[Job], jobs: int = 1,
     the parent needs later and the workers do not, such as importing matplotlib,
     done while they simulate.
     """
-    global _JOBS
     keys = [j.key for j in jobs_list]
     if len(set(keys)) != len(keys):
         raise ValueError("job keys must be unique")
@@ -131,17 +138,13 @@ def execute(jobs_list: list[Job], jobs: int = 1,
                 else:
                     finish(i, *_work(i, needed, jobs_list))
         return done
-    workers = min(jobs, len(jobs_list))
-    outer, _JOBS = _JOBS, jobs_list        # what the forked workers look up; restored below
-    try:
-        _pool_loop(jobs_list, workers, pending, ready, finish, after_fork)
-    finally:
-        _JOBS = outer
+    _pool_loop(jobs_list, min(jobs, len(jobs_list)), pending, ready, finish, after_fork)
     return done
 
 
 def _pool_loop(jobs_list, workers, pending, ready, finish, after_fork) -> None:
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork")) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork"),
+                             initializer=_install, initargs=(jobs_list,)) as pool:
         running = {}
         while pending or running:
             before = len(pending)
