@@ -28,10 +28,16 @@ def anchor(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_-]", "-", name)
 
 
-def system_section(result: RunResult, out_dir: Path, animations=()) -> Section:
-    """Run the system's figures and prose into a report section."""
+def system_section(result: RunResult, out_dir: Path, animations=(), jobs: int = 1) -> Section:
+    """Run the system's figures and prose into a report section.
+
+    A system that lists its figures as parts (:meth:`System.figure_parts`) gets them drawn
+    on up to ``jobs`` processes (:func:`crossval.core.drawing.draw_parts`).
+    """
+    from .core.drawing import draw_parts
     system = result.system
-    figs = system.figures(result, out_dir)
+    parts = system.figure_parts(result)
+    figs = draw_parts(parts, out_dir, jobs) if parts else system.figures(result, out_dir)
     text = system.section(result)
     return Section(system.name, system.title, anchor(system.name), text.prose, result.records,
                    result.checks.errata, text.headlines, figs, list(animations), result.wall_s)
@@ -113,7 +119,7 @@ def build(names, out_dir: Path, *, jobs: int, variants: bool, progress=None, log
             raise result
         clips = _clip(systems[i], result, out_dir, log) if animations else []
         t0 = time.perf_counter()
-        sections[i] = system_section(result, out_dir, clips)
+        sections[i] = system_section(result, out_dir, clips, jobs)
         if log:
             log(f"{names[i]}: {result.wall_s:.1f} s of simulation and checks, figures "
                 f"{time.perf_counter() - t0:.1f} s")

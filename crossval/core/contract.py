@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
+from .drawing import FigurePart, draw_parts
 from .errors import ModelError
 from .records import CaseRecord, Erratum, Tolerance
 from .signals import InputLaw
@@ -259,7 +260,15 @@ class System(ABC):
         return []
 
     def figures(self, result: Any, out_dir: Path) -> list[str]:
-        """Write the section's figures into ``out_dir``; return their file names."""
+        """Write the section's figures into ``out_dir``; return their file names.
+
+        Default: the :meth:`figure_parts`, one after the other.  Override either.
+        """
+        return draw_parts(self.figure_parts(result), out_dir)
+
+    def figure_parts(self, result: Any) -> list[FigurePart]:
+        """The section's figures as independent parts, which a report draws side by side
+        (:func:`crossval.core.drawing.draw_parts`); empty: :meth:`figures` is one part."""
         return []
 
     def section(self, result: Any) -> SectionText:

@@ -213,7 +213,10 @@ def run_many(plans: Sequence[Plan], jobs: int = 1,
     """Run several plans on one pool; a run's checks run in the pool too.
 
     ``on_result(i, result)`` is called in this process as soon as plan ``i``
-    is complete, while the others are still simulating (judge, draw, write).
+    is complete, while the others are still simulating (judge, draw, write): on a
+    background thread when there is a pool, except for the plan that completes
+    last, which is finished on the calling thread once the pool and that thread
+    are gone (so its ``on_result`` may start processes of its own).
     ``ranks[i]`` orders the plans' simulations (lower first; longest first
     within a rank): rank the plans whose results are wanted early lower.
     ``after_fork()`` runs here once the workers are running (see
@@ -244,8 +247,10 @@ def run_many(plans: Sequence[Plan], jobs: int = 1,
             on_result(i, results[i])
 
     # judging and on_result (figures) run beside the scheduler's loop when there is a pool,
-    # so that the workers are kept busy meanwhile
+    # so that the workers are kept busy meanwhile; the plan that completes last is finished
+    # here after the pool, when this process is single-threaded again (on_result may fork)
     finisher = _Finisher(complete) if jobs > 1 else None
+    last: list[int] = []
 
     def done_one(key, value, s):
         i, group, label = key
@@ -257,7 +262,12 @@ def run_many(plans: Sequence[Plan], jobs: int = 1,
         if progress and group != "__checks__":
             progress(label)
         if left[i] == 0:
-            (finisher.put if finisher else complete)(i, collected.pop(i))
+            if finisher is None:
+                complete(i, collected.pop(i))
+            elif any(left.values()):
+                finisher.put(i, collected.pop(i))
+            else:
+                last.append(i)
 
     failed: dict[int, scheduler.Failed] = {}
     try:
@@ -269,6 +279,8 @@ def run_many(plans: Sequence[Plan], jobs: int = 1,
         raise
     if finisher:
         finisher.close()
+    for i in last:
+        complete(i, collected.pop(i))
     return results
 
 

@@ -8,10 +8,11 @@ time series keep each time bin's minimum and maximum, the differences their maxi
 """
 from __future__ import annotations
 
-from pathlib import Path
+from functools import partial
 
 import numpy as np
 
+from crossval.core.drawing import FigurePart
 from crossval.core.figures import floor, max_envelope, new_figure, reduce_line, save
 
 from .comparisons import lowpass
@@ -20,14 +21,19 @@ from .window import events
 COLOURS = {"contact_loss": "m", "pd_turn": "g", "pulse": "r"}
 
 
-def figures(result, out_dir: Path) -> list[str]:
-    """Write the outline figure and one figure per scenario into ``out_dir``; return the file names."""
+def parts(result) -> list[FigurePart]:
+    """The outline figure and one figure per scenario, each a part (drawn side by side by a report)."""
     params = result.params
     evs = {name: events(params, res.scenario, res.runs) for name, res in result.scenarios.items()}
-    files = [_outline(params, result, evs, out_dir)]
+    out = [FigurePart(partial(_one, _outline, params, result, evs))]
     for name, res in result.scenarios.items():
-        files.append(_scenario(params, name, res.runs, evs[name], out_dir))
-    return files
+        out.append(FigurePart(partial(_one, _scenario, params, name, res.runs, evs[name])))
+    return out
+
+
+def _one(draw, *args) -> list[str]:
+    """``[draw(*args)]``: the last argument is the output folder."""
+    return [draw(*args)]
 
 
 def _outline(params, result, evs, out_dir) -> str:

@@ -92,9 +92,9 @@ class ButterflySystem(System):
         from . import checks as _checks
         return _checks.checks(params, mjcfs, quick)
 
-    def figures(self, result, out_dir: Path) -> list[str]:
+    def figure_parts(self, result):
         from . import figures as _figures
-        return _figures.figures(result, Path(out_dir))
+        return _figures.parts(result)
 
     def section(self, result) -> SectionText:
         from . import section as _section

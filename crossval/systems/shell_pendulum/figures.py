@@ -6,10 +6,12 @@ each time bin's minimum and maximum, differences their maximum per bin.
 """
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
+from crossval.core.drawing import FigurePart
 from crossval.core.figures import difference_panel, floor, max_envelope, new_figure, reduce_line, save
 
 from .scenarios import PAPER_POSITION_FIGURE
@@ -107,15 +109,20 @@ def figure_convergence(points, orders, out: Path) -> str:
     return save(fig, out, "convergence.png")
 
 
-def all_figures(result, out: Path) -> list[str]:
+def parts(result) -> list[FigurePart]:
     """The section's figures: Fig. 2 and Fig. 3 reproduced, and the convergence study."""
     runs = {name: res.runs for name, res in result.scenarios.items()}
-    figs = []
+    out = []
     if "open_loop" in runs:
-        figs.append(figure_open_loop(runs["open_loop"], out))
+        out.append(FigurePart(partial(_one, figure_open_loop, runs["open_loop"]), 3.0))
     if "closed_loop" in runs:
-        figs.append(figure_closed_loop(runs["closed_loop"], out))
+        out.append(FigurePart(partial(_one, figure_closed_loop, runs["closed_loop"]), 2.0))
     if "convergence" in result.studies:
         points, orders = result.studies["convergence"]
-        figs.append(figure_convergence(points, orders, out))
-    return figs
+        out.append(FigurePart(partial(_one, figure_convergence, points, orders), 1.0))
+    return out
+
+
+def _one(draw, *args) -> list[str]:
+    """``[draw(*args)]``: the last argument is the output folder."""
+    return [draw(*args)]

@@ -118,9 +118,9 @@ class ShellPendulum(System):
     def simulate_reference(self, params, scenario):
         return run_analytic(params, scenario)
 
-    def figures(self, result, out_dir: Path) -> list[str]:
+    def figure_parts(self, result):
         from . import figures
-        return figures.all_figures(result, out_dir)
+        return figures.parts(result)
 
     def section(self, result):
         from . import section

@@ -1,18 +1,21 @@
 """The Sphericle's report figures (through :mod:`crossval.core.figures`: Agg, one save rule).
 
 Each figure is drawn only when the runs it needs are in the result (a user may
-run a subset of the scenarios); :func:`figures` returns the names written.  Time
+run a subset of the scenarios); :func:`parts` lists one part per figure (a report
+draws them side by side).  Time
 series longer than the figure can show are reduced
 (:func:`crossval.core.figures.reduce_line`: min/max per time bin for states, the
 maximum per bin for differences, said in the legend).
 """
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 from analytic.sphericle import linear as lin
+from crossval.core.drawing import FigurePart
 from crossval.core.figures import floor, max_envelope, new_figure, reduce_line, save
 
 from . import convergence
@@ -55,21 +58,25 @@ def names(result) -> list[str]:
     return out
 
 
-def figures(result, out_dir: Path) -> list[str]:
-    """Write the figures into ``out_dir``; return their file names."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+def parts(result) -> list[FigurePart]:
+    """The figures :func:`names` plans, each a part (drawn side by side by a report)."""
     tu, kk, st = _runs(result, "turning"), _runs(result, "kinematic"), _runs(result, "straight")
     planned = names(result)
-    written = []
+    out = []
     if "sphericle_track.png" in planned:
-        written += [track(tu, kk, out_dir), quasi_velocities(tu, out_dir), differences(tu, out_dir)]
+        out += [FigurePart(partial(_one, track, tu, kk)), FigurePart(partial(_one, quasi_velocities, tu)),
+                FigurePart(partial(_one, differences, tu))]
     if "sphericle_convergence.png" in planned:
         dts, errs = _sweep(result)
-        written.append(convergence_figure(result, dts, errs, out_dir))
+        out.append(FigurePart(partial(_one, convergence_figure, result, dts, errs)))
     if "sphericle_longitudinal.png" in planned:
-        written.append(longitudinal(st, result.params, out_dir))
-    return written
+        out.append(FigurePart(partial(_one, longitudinal, st, result.params)))
+    return out
+
+
+def _one(draw, *args) -> list[str]:
+    """``[draw(*args)]``: the last argument is the output folder."""
+    return [draw(*args)]
 
 
 def track(tu: dict, kk: dict, out_dir: Path) -> str:

@@ -68,9 +68,9 @@ class Sphericle(System):
         from . import checks
         return checks.checks(params, mjcfs, quick)
 
-    def figures(self, result: Any, out_dir: Path) -> list[str]:
+    def figure_parts(self, result: Any):
         from . import figures
-        return figures.figures(result, out_dir)
+        return figures.parts(result)
 
     def section(self, result: Any) -> SectionText:
         from . import section
