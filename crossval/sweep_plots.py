@@ -20,6 +20,7 @@ not the data, is what a small plot costs.
 from __future__ import annotations
 
 import re
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -133,7 +134,7 @@ def write_plots(folder: Path, rows: list[dict], axes, metrics: list[str],
     list of str
         The files written, relative to ``folder``, the overview first.
     """
-    from .core.parallel import run_tasks
+    from .core.drawing import FigurePart, draw_parts
 
     if not 1 <= len(axes) <= 2:
         raise ValueError(f"sweep plots take one or two axes, not {len(axes)}")
@@ -142,19 +143,11 @@ def write_plots(folder: Path, rows: list[dict], axes, metrics: list[str],
     tolerances = tolerances or {}
     jobs = max(1, int(jobs))
     n = max(1, min(jobs, len(metrics) // PER_PROCESS))
-    tasks = [("overview", out, rows, axes, metrics, tolerances)]
-    tasks += [("metrics", out, rows, axes, metrics[i::n], tolerances) for i in range(n) if metrics[i::n]]
-    run_tasks(_draw, tasks, min(jobs, len(tasks)))
+    parts = [FigurePart(lambda out: [overview(out, rows, axes, metrics, tolerances)])]
+    parts += [FigurePart(partial(_draw_metrics, rows, axes, metrics[i::n], tolerances))
+              for i in range(n) if metrics[i::n]]
+    draw_parts(parts, out, jobs)
     return ["plots/overview.png"] + [f"plots/{safe_name(m)}.png" for m in metrics]
-
-
-def _draw(task) -> None:
-    """One task of :func:`write_plots`: the overview, or a share of the per-metric plots."""
-    kind, out, rows, axes, metrics, tolerances = task
-    if kind == "overview":
-        overview(out, rows, axes, metrics, tolerances)
-    else:
-        _draw_metrics((out, rows, axes, metrics, tolerances))
 
 
 def overview(out: Path, rows: list[dict], axes, metrics: list[str],
@@ -258,14 +251,13 @@ def _overview_map(fig, ax, rows, axes, by_metric) -> None:
     ax.set_title(f"worst of {len(by_metric)} judged metrics against its tolerance", fontsize=9)
 
 
-def _draw_metrics(task) -> None:
+def _draw_metrics(rows: list[dict], axes, metrics: list[str], tolerances, out: Path) -> list[str]:
     """One process's share of the per-metric plots, on one figure whose artists are updated.
 
     The line (or image), the tolerance line, the labels and the ticks are made once
     and given each metric's data: a new figure, or ``ax.clear()``, would make every
     tick and text again, which is most of what a small plot costs.
     """
-    out, rows, axes, metrics, tolerances = task
     fig, ax = plt.subplots(figsize=SIZE)
     fig.subplots_adjust(left=0.17, right=0.78 if len(axes) == 2 else 0.96, bottom=0.14, top=0.86)
     title = ax.set_title("", fontsize=8, y=1.0, pad=4)     # a fixed place: no title layout per save
@@ -282,6 +274,7 @@ def _draw_metrics(task) -> None:
         title.set_text(f"{metric}\n{rule}")
         fig.savefig(out / f"{safe_name(metric)}.png", dpi=DPI)
     plt.close(fig)
+    return [f"{safe_name(m)}.png" for m in metrics]
 
 
 class _LinePlot:

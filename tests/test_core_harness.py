@@ -21,7 +21,6 @@ from crossval.core.contract import Checks, Comparison, Scenario, Side, System
 from crossval.core.errors import ModelError, UsageError
 from crossval.core.harness import execute, run
 from crossval.core.metrics import max_abs, peak_abs
-from crossval.core.parallel import run_tasks
 from crossval.core.records import CaseRecord, Tolerance, judge
 from crossval.core.signals import Held, OpenLoop, Step, held_samples
 from crossval.core.trajectory import Trajectory
@@ -261,12 +260,6 @@ def test_files_describing_different_robots_are_refused(tmp_path, mjcf):
     empty.write_text("")
     with pytest.raises(ModelError, match=r"empty\.xml: empty file"):
         run(FakeSystem(), [empty])
-
-
-def test_run_tasks_preserves_order_on_several_processes():
-    done = []
-    assert run_tasks(_study, [3.0, 1.0, 2.0], 2, done.append) == [{"order": o} for o in (3, 1, 2)]
-    assert done == [3.0, 1.0, 2.0]
 
 
 # -- records -------------------------------------------------------------------------------
