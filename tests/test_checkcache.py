@@ -16,8 +16,8 @@ def cache(tmp_path, monkeypatch):
 
 
 def _checks(value: float) -> Checks:
-    return Checks([judge("s", "derivation", "print", "derived", "m", value, Tolerance(1e-12, "why"), 0.5),
-                   judge("s", "derivation", "print", "derived", "n", float("nan"), None, 0.5)],
+    return Checks([judge("s", "derivation", "print", "derived", "m", value, Tolerance(1e-12, "why"), 2.0),
+                   judge("s", "derivation", "print", "derived", "n", float("nan"), None, 2.0)],
                   [Erratum("s", "eq. 1", "M11", "a+b", "a-b", "erratum", "at 25 states")])
 
 
@@ -39,7 +39,8 @@ def test_computed_once_then_served_with_a_note(cache, tmp_path):
     second = checkcache.cached_checks("s", source, compute)
     assert len(calls) == 1
     assert first.records[0].note == "why"
-    assert second.records[0].note == "why " + checkcache.CACHED_NOTE
+    assert second.records[0].note == f"why ({checkcache.CACHED_NOTE}; computed in 2 s)"
+    assert second.records[0].wall_s < 0.5 and first.records[0].wall_s == 2.0
     assert [r.value for r in second.records][0] == 1.25e-13 and np.isnan(second.records[1].value)
     assert [(r.passed, r.tolerance, r.verdict) for r in second.records] == \
            [(r.passed, r.tolerance, r.verdict) for r in first.records]

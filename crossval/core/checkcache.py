@@ -21,6 +21,7 @@ from __future__ import annotations
 import importlib.metadata
 import json
 import platform
+import time
 from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Callable, Iterable
@@ -28,8 +29,9 @@ from typing import Callable, Iterable
 from .contract import Checks
 from .records import CaseRecord, Erratum
 
-#: appended to the note of every record served from the cache
-CACHED_NOTE = "(result cached on disk, keyed by the sources, parameters and versions)"
+#: appended, in parentheses with the computation's time, to the note of every record served
+#: from the cache
+CACHED_NOTE = "result cached on disk, keyed by the sources, parameters and versions"
 _VERSIONS = ("numpy", "scipy", "sympy", "mujoco")
 
 
@@ -54,10 +56,13 @@ def _dump(checks: Checks) -> str:
                        "errata": [asdict(e) for e in checks.errata]}, indent=0)
 
 
-def _load(text: str) -> Checks:
+def _load(text: str, seconds: float) -> Checks:
+    """The stored checks; each record's time is this run's (``seconds``, the read), and its
+    note keeps the time the computation took."""
     raw = json.loads(text)
     records = [CaseRecord(**r) for r in raw["records"]]
-    return Checks([replace(r, note=f"{r.note} {CACHED_NOTE}".strip()) for r in records],
+    return Checks([replace(r, wall_s=seconds, note=f"{r.note} ({CACHED_NOTE}; computed in "
+                                                   f"{r.wall_s:.2g} s)".strip()) for r in records],
                   [Erratum(**e) for e in raw["errata"]])
 
 
@@ -66,7 +71,9 @@ def cached_checks(tag: str, source: str, compute: Callable[[], Checks]) -> Check
 
     The first run computes and stores them and returns them as computed; a later
     run with the same key source returns the stored ones, each record's note
-    marked :data:`CACHED_NOTE`.
+    marked :data:`CACHED_NOTE` with the time the computation took, and its
+    ``wall_s`` the time this run spent reading them (a report's time column is
+    what the run cost).
     """
     from analytic.held.store import cached
 
@@ -76,5 +83,6 @@ def cached_checks(tag: str, source: str, compute: Callable[[], Checks]) -> Check
         fresh.append(compute())
         return _dump(fresh[0])
 
+    start = time.perf_counter()
     entry = cached(source, build, tag=f"checks_{tag}", suffix=".json")
-    return fresh[0] if fresh else _load(entry.text)
+    return fresh[0] if fresh else _load(entry.text, time.perf_counter() - start)
