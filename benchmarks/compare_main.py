@@ -12,6 +12,8 @@ ratios):
 * ``crossval sweep shell_pendulum --set pendulum.mass=1:3:8 --jobs 2``, target >= 5x faster;
 * ``crossval report --system shell_pendulum``, target <= 0.35x the time;
 * the whole ``crossval report`` (bundled systems and variants), target <= 0.5x;
+* the same sweep with 40 variants (context, no target: the rate of a long sweep, where the
+  start-up and the plots weigh little);
 * the tests that exist at the base, by test id (setup + call + teardown from
   ``pytest --durations``), summed over the ids both suites have, target <= 0.6x.
 
@@ -64,7 +66,7 @@ print(10000 / (time.perf_counter() - t))
 
 
 #: the three commands measured, by their keys in the result
-COMMANDS = ("sweep_s", "report_shell_pendulum_s", "report_all_s")
+COMMANDS = ("sweep_s", "report_shell_pendulum_s", "report_all_s", "sweep40_s")
 
 
 def run(cmd, cwd, tree: Path | None, timeout=3600) -> tuple[float, subprocess.CompletedProcess]:
@@ -115,7 +117,9 @@ def main() -> dict:
                 ("sweep_s", ["sweep", "shell_pendulum", "--set", "pendulum.mass=1:3:8", "--jobs", "2"],
                  "base/now >= 5"),
                 ("report_shell_pendulum_s", ["report", "--system", "shell_pendulum"], "now/base <= 0.35"),
-                ("report_all_s", ["report"], "now/base <= 0.5")):
+                ("report_all_s", ["report"], "now/base <= 0.5"),
+                ("sweep40_s", ["sweep", "shell_pendulum", "--set", "pendulum.mass=1:3:40", "--jobs", "2"],
+                 "context (no target): 40 variants, the steady rate of a long sweep")):
             if args.only not in (None, key):
                 continue
             walls: dict[str, list[float]] = {"base": [], "now": []}
@@ -153,7 +157,7 @@ def main() -> dict:
         print(f"{'held segments/s':28s} {h['base']:10.0f} {h['now']:10.0f} {h['ratio']:8.1f}  {h['target']}")
     for key in (k for k in COMMANDS if k in res):
         r = res[key]
-        floor = res["floors"][key]["floor_s"] if "floors" in res else None
+        floor = res["floors"][key]["floor_s"] if "floors" in res and key in res["floors"] else None
         print(f"{key:28s} {r['base']:10.1f} {r['now']:10.1f} {r['now_over_base']:8.2f}  {r['target']}"
               + (f"  (floor {floor:.1f} s: now is {r['now'] / floor:.1f}x the floor)" if floor else ""))
     if "tests" in res:
