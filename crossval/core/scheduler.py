@@ -8,8 +8,9 @@ pickled: the pool's initializer hands each forked worker the call's job list
 (a fork copies it; nothing is pickled), and the workers look jobs up by index
 (only the trajectories a job needs, and its result, cross the process
 boundary).  The parent's own state is not touched, so calls may nest (a job
-that runs an execute of its own) or run from two threads.  Each job is a pure function of its inputs,
-so the results are identical for every ``jobs`` (tests check this).
+that runs an execute of its own) or run from two threads.  Each job is a pure
+function of its inputs, so the results are identical for every ``jobs`` (tests
+check this).
 
 While the workers simulate, the parent process is free: ``on_done(key, value)``
 runs there after each job, so a caller can judge and draw figures of a finished
