@@ -19,8 +19,14 @@ from .cli_parser import build_parser
 from .systems import get_system
 from .systems import names as names_all
 
+
 class _Progress:
-    """A tqdm progress bar on stderr when it is a terminal (and not --quiet)."""
+    """A tqdm progress bar on stderr when it is a terminal (and not --quiet).
+
+    Without tqdm's monitor thread: the pools fork this process, which should then run
+    no other thread (a one-system report draws its figures on forked processes only
+    when it has none, :mod:`crossval.core.drawing`).
+    """
 
     def __init__(self, quiet: bool):
         self.enabled = not quiet and sys.stderr.isatty()
@@ -29,6 +35,7 @@ class _Progress:
     def start(self, total: int | None, desc: str) -> None:
         if self.enabled:
             from tqdm import tqdm
+            tqdm.monitor_interval = 0
             self.close()
             self.bar = tqdm(total=total, desc=desc, file=sys.stderr, unit="run", leave=True)
 
