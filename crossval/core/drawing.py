@@ -31,6 +31,15 @@ class FigurePart:
     draw: Callable[[Path], list[str]]
     cost: float = 1.0
 
+    @classmethod
+    def one(cls, draw: Callable[..., str], *args, cost: float = 1.0) -> "FigurePart":
+        """The part of one figure: ``draw(*args, out_dir)`` writes it and returns its file name."""
+        return cls(partial(_single, draw, *args), cost)
+
+
+def _single(draw, *args) -> list[str]:
+    return [draw(*args)]
+
 
 def _run(part: FigurePart, out_dir: Path, **needed) -> list[str]:
     return list(part.draw(out_dir))

@@ -8,7 +8,6 @@ time series keep each time bin's minimum and maximum, the differences their maxi
 """
 from __future__ import annotations
 
-from functools import partial
 
 import numpy as np
 
@@ -25,15 +24,11 @@ def parts(result) -> list[FigurePart]:
     """The outline figure and one figure per scenario, each a part (drawn side by side by a report)."""
     params = result.params
     evs = {name: events(params, res.scenario, res.runs) for name, res in result.scenarios.items()}
-    out = [FigurePart(partial(_one, _outline, params, result, evs))]
+    out = [FigurePart.one(_outline, params, result, evs)]
     for name, res in result.scenarios.items():
-        out.append(FigurePart(partial(_one, _scenario, params, name, res.runs, evs[name])))
+        out.append(FigurePart.one(_scenario, params, name, res.runs, evs[name]))
     return out
 
-
-def _one(draw, *args) -> list[str]:
-    """``[draw(*args)]``: the last argument is the output folder."""
-    return [draw(*args)]
 
 
 def _outline(params, result, evs, out_dir) -> str:

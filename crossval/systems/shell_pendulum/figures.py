@@ -6,7 +6,6 @@ each time bin's minimum and maximum, differences their maximum per bin.
 """
 from __future__ import annotations
 
-from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -114,15 +113,11 @@ def parts(result) -> list[FigurePart]:
     runs = {name: res.runs for name, res in result.scenarios.items()}
     out = []
     if "open_loop" in runs:
-        out.append(FigurePart(partial(_one, figure_open_loop, runs["open_loop"]), 3.0))
+        out.append(FigurePart.one(figure_open_loop, runs["open_loop"], cost=3.0))
     if "closed_loop" in runs:
-        out.append(FigurePart(partial(_one, figure_closed_loop, runs["closed_loop"]), 2.0))
+        out.append(FigurePart.one(figure_closed_loop, runs["closed_loop"], cost=2.0))
     if "convergence" in result.studies:
         points, orders = result.studies["convergence"]
-        out.append(FigurePart(partial(_one, figure_convergence, points, orders), 1.0))
+        out.append(FigurePart.one(figure_convergence, points, orders))
     return out
 
-
-def _one(draw, *args) -> list[str]:
-    """``[draw(*args)]``: the last argument is the output folder."""
-    return [draw(*args)]

@@ -9,7 +9,6 @@ maximum per bin for differences, said in the legend).
 """
 from __future__ import annotations
 
-from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -64,19 +63,15 @@ def parts(result) -> list[FigurePart]:
     planned = names(result)
     out = []
     if "sphericle_track.png" in planned:
-        out += [FigurePart(partial(_one, track, tu, kk)), FigurePart(partial(_one, quasi_velocities, tu)),
-                FigurePart(partial(_one, differences, tu))]
+        out += [FigurePart.one(track, tu, kk), FigurePart.one(quasi_velocities, tu),
+                FigurePart.one(differences, tu)]
     if "sphericle_convergence.png" in planned:
         dts, errs = _sweep(result)
-        out.append(FigurePart(partial(_one, convergence_figure, result, dts, errs)))
+        out.append(FigurePart.one(convergence_figure, result, dts, errs))
     if "sphericle_longitudinal.png" in planned:
-        out.append(FigurePart(partial(_one, longitudinal, st, result.params)))
+        out.append(FigurePart.one(longitudinal, st, result.params))
     return out
 
-
-def _one(draw, *args) -> list[str]:
-    """``[draw(*args)]``: the last argument is the output folder."""
-    return [draw(*args)]
 
 
 def track(tu: dict, kk: dict, out_dir: Path) -> str:
