@@ -148,7 +148,8 @@ def entries(root: Path | None = None) -> list[StoredEntry]:
             continue
         if _read_verified(path) is None:
             continue
-        mine = tuple(p for p in compiled if p.name.startswith(path.stem + ".") and p.is_file())
+        mine = tuple(p for p in compiled if p.name.startswith(path.stem + ".") and p.is_file()
+                     and not p.is_symlink())
         st = path.stat()
         out.append(StoredEntry(path, mine, st.st_size + sum(p.stat().st_size for p in mine),
                                st.st_mtime))
