@@ -70,6 +70,38 @@ def test_a_corrupted_entry_is_recomputed(cache, tmp_path):
     assert again.records[0].value == 1.0 and again.records[0].note == "why"
 
 
-def test_checks_with_data_are_refused(cache, tmp_path):
-    with pytest.raises(ValueError, match="data"):
-        checkcache.cached_checks("s", "key", lambda: Checks(data={"a": np.zeros(3)}))
+def test_data_comes_back_bit_for_bit(cache, tmp_path):
+    rng = np.random.default_rng(7)
+    data = {"ripple": (np.linspace(-np.pi, np.pi, 9), rng.normal(size=(3, 4)) * 1e-7),
+            "splits": {"n": 2000, "seed": 3, "scale": 0.1 + 0.2, "mixed": np.float64(1e-17)},
+            "edge": np.array([np.nan, np.inf, -0.0, 5e-324]), "flags": np.array([True, False]),
+            "counts": np.arange(4, dtype=np.int32), "names": ["a", "b"], "none": None}
+    source = checkcache.key_source("s", [_package(tmp_path, "x = 1\n")])
+    first = checkcache.cached_checks("s", source, lambda: Checks(data=data))
+    again = checkcache.cached_checks("s", source, lambda: Checks(data={"never": 1}))
+    assert first.data is data and set(again.data) == set(data)
+    for a, b in ((again.data["ripple"][0], data["ripple"][0]), (again.data["ripple"][1], data["ripple"][1]),
+                 (again.data["edge"], data["edge"]), (again.data["flags"], data["flags"]),
+                 (again.data["counts"], data["counts"])):
+        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    assert isinstance(again.data["ripple"], tuple) and again.data["names"] == ["a", "b"]
+    assert again.data["splits"] == {"n": 2000, "seed": 3, "scale": 0.1 + 0.2, "mixed": 1e-17}
+    assert again.data["none"] is None
+
+
+def test_data_it_cannot_store_is_refused(cache, tmp_path):
+    for bad in ({"a": object()}, {"a": np.array(["text"])}, {"a": {1: 2.0}}):
+        with pytest.raises(ValueError, match="checks data"):
+            checkcache.cached_checks("s", repr(bad), lambda: Checks(data=bad))
+
+
+def test_the_key_holds_the_compiled_integrators_and_the_files_named(tmp_path):
+    import inspect
+
+    from analytic.held import codegen, kernels
+    mjcf = tmp_path / "m.xml"
+    mjcf.write_text("<mujoco/>")
+    key = checkcache.key_source("s", [], files=[mjcf])
+    assert inspect.getsource(kernels) in key and inspect.getsource(codegen) in key
+    mjcf.write_text("<mujoco><option timestep='0.001'/></mujoco>")
+    assert checkcache.key_source("s", [], files=[mjcf]) != key

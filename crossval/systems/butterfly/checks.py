@@ -26,9 +26,20 @@ SPLIT_STATES = 2000
 
 
 def checks(params, mjcfs, quick: bool = False) -> Checks:
+    """:func:`computed_checks`, from the disk cache while the sources, the parameters and the
+    MJCF file are unchanged (:mod:`crossval.core.checkcache`)."""
+    import analytic.butterfly as analytic_package
+
+    from crossval.core.checkcache import cached_checks, key_source
+    source = key_source(NAME, [Path(analytic_package.__file__).parent, Path(__file__).resolve().parent],
+                        params, files=[mjcfs[0]])
+    return cached_checks(NAME, source, lambda: computed_checks(params, mjcfs[0]))
+
+
+def computed_checks(params, mjcf: str | Path) -> Checks:
     """The geometry records of the MJCF and the errata rows (with their measured numbers)."""
     splits = velocity_split_residuals(params)
-    records, ripple = geometry_records(params, mjcfs[0])
+    records, ripple = geometry_records(params, mjcf)
     return Checks(records=records, errata=errata(params, splits),
                   data=dict(velocity_splits=splits, ripple=ripple))
 
