@@ -37,6 +37,25 @@ def test_open_loop_samples_each_channel_at_the_midpoint_in_name_order():
     np.testing.assert_allclose(law(2, 123.0, {}), [5.0, 0.25, -1.0], rtol=1e-14)
 
 
+def test_value_signals_are_sampled_once_and_anything_else_every_time():
+    from crossval.core import signals
+
+    signals._sample_once.cache_clear()
+    pulse = RaisedCosinePulse(2.0, 0.5)
+    first = OpenLoop({"u": pulse}, 0.1).samples(8)
+    again = OpenLoop({"u": RaisedCosinePulse(2.0, 0.5)}, 0.1).samples(8)    # an equal value
+    assert signals._sample_once.cache_info().hits == 1
+    np.testing.assert_array_equal(first, again)
+    np.testing.assert_array_equal(first, [[OpenLoop({"u": pulse}, 0.1)(k, 0.0, {})[0]] for k in range(8)])
+    again[0, 0] = 99.0                                # a copy: the stored samples do not change
+    assert OpenLoop({"u": pulse}, 0.1).samples(8)[0, 0] == first[0, 0]
+    amp = [1.0]
+    closure = OpenLoop({"u": lambda t: amp[0]}, 0.1)   # state the cache could not see
+    assert closure.samples(3)[0, 0] == 1.0
+    amp[0] = 5.0
+    assert closure.samples(3)[0, 0] == 5.0
+
+
 def test_held_samples_equal_the_law_called_per_period():
     law = OpenLoop({"u": RaisedCosinePulse(2.0, 1.0), "v": Step(3.0, 0.4)}, period=0.1)
     samples = held_samples(law, 10)

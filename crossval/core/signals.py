@@ -18,6 +18,8 @@ channel, in that order.
 """
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Callable, Mapping, Protocol
@@ -173,12 +175,41 @@ class OpenLoop:
         return np.array([float(s(tm)) for s in self.channels.values()])
 
     def samples(self, n: int) -> np.ndarray:
-        """The ``(n, channels)`` values of periods ``0 .. n-1``, equal to ``n`` calls (no array per call)."""
-        times = [midpoint(k, self.period) for k in range(n)]
-        out = np.empty((n, len(self.channels)))
-        for j, s in enumerate(self.channels.values()):
-            out[:, j] = [float(s(tm)) for tm in times]
-        return out
+        """The ``(n, channels)`` values of periods ``0 .. n-1``, equal to ``n`` calls (no array per call).
+
+        Signals that are plain values (frozen dataclasses of numbers, such as
+        :class:`RaisedCosinePulse`) are sampled once per process: a scenario's sides all
+        sample the same law, and a sweep's variants too.  A copy is returned.  Any other
+        callable (a function, a closure, an object with state) is sampled on every call,
+        so that a change of it is always seen.
+        """
+        key = tuple(self.channels.items())
+        if all(_is_value(sig) for _, sig in key):
+            return _sample_once(key, float(self.period), int(n)).copy()
+        return _sample(key, float(self.period), int(n))
+
+
+def _is_value(signal) -> bool:
+    """A frozen dataclass whose fields are numbers or strings: equal ones sample equally."""
+    params = getattr(type(signal), "__dataclass_params__", None)
+    return bool(params is not None and params.frozen and all(
+        type(getattr(signal, f.name)) in (int, float, str, bool)
+        for f in dataclasses.fields(signal)))
+
+
+def _sample(channels: tuple, period: float, n: int) -> np.ndarray:
+    times = [midpoint(k, period) for k in range(n)]
+    out = np.empty((n, len(channels)))
+    for j, (_, s) in enumerate(channels):
+        out[:, j] = [float(s(tm)) for tm in times]
+    return out
+
+
+@functools.lru_cache(maxsize=16)
+def _sample_once(channels: tuple, period: float, n: int) -> np.ndarray:
+    out = _sample(channels, period, n)
+    out.setflags(write=False)
+    return out
 
 
 @dataclass
