@@ -1,24 +1,40 @@
-"""The floor of issue 12's three commands: start-up plus raw MuJoCo stepping of their steps.
+"""The floor of issue 12's commands: start-up, MuJoCo's own stepping, and the libraries they need.
 
-    python benchmarks/bench_limits.py [--jobs 2]
+    python benchmarks/bench_limits.py [--jobs 2] [--only KEY]
 
-No command can be faster than the interpreter importing what every run needs
-(mujoco, numpy, numba) plus MuJoCo stepping the same number of steps of the
-same models, spread over ``jobs`` cores. This script runs, in-process, what
-each command simulates, sums the raw ``mj_step`` time of every MuJoCo side's
-steps (each stepped in one call from its model's initial state, as
-``bench_overhead.py`` does), and prints the floor ``start-up + raw / jobs`` for
+Each command (the sweep ``sweep shell_pendulum --set pendulum.mass=1:3:8``,
+``report --system shell_pendulum``, the whole ``report``) runs once here,
+in-process and on one job, with a clock around every call into MuJoCo's
+stepping (``mujoco.mj_step`` and ``mujoco.rollout.Rollout.rollout``). The clock
+counts process CPU time, so threads a rollout may start are counted too, and it
+subtracts its own cost per call (calibrated on an empty call). What the clock
+measures is the stepping of exactly the steps the command takes, from the
+states it takes them in, studies and checks included.
 
-* the sweep ``sweep shell_pendulum --set pendulum.mass=1:3:8`` (its 8 variants, quick);
-* ``report --system shell_pendulum`` (all scenarios; the convergence study's own
-  steps are not counted, so this floor is lower than the true one);
-* the whole ``report`` (the three systems and the shipped variants; studies not counted).
+Three floors follow, each a lower bound for ``jobs`` cores used perfectly:
+
+``floor_mujoco_s``
+    interpreter start-up (``import mujoco, numpy`` in a fresh process) plus the
+    MuJoCo CPU time over ``jobs``;
+``floor_required_s``
+    that plus, over ``jobs``, what loading the libraries the command cannot do
+    without costs in a fresh process: numba with one compiled right-hand side
+    from the cache (the compiled analytic side), and matplotlib's figure and
+    Agg canvas (the figures). Parallel work cannot start before the analytic
+    code exists in some process, so this bound is generous;
+``rest_cpu_s``
+    the command's wall time on one job, in a fresh process that has imported
+    only mujoco and numpy, minus the MuJoCo time: all the other work it does
+    (imports, analytic integration, judging, figures, writing), for a picture
+    of how much there is to spread over the cores.
 
 One run, noisy machine: read the floors as lower bounds of the right size.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import subprocess
 import sys
@@ -26,90 +42,77 @@ import tempfile
 import time
 from pathlib import Path
 
-import mujoco
+from _timing import SteppingClock
 
-from crossval.core.harness import run
-from crossval.core.mjcf import load_model
-from crossval.systems import get_system
+COMMANDS = {
+    "sweep_s": ["sweep", "shell_pendulum", "--set", "pendulum.mass=1:3:8"],
+    "report_shell_pendulum_s": ["report", "--system", "shell_pendulum"],
+    "report_all_s": ["report"],
+}
 
-HERE = Path(__file__).resolve().parent
+#: fresh-interpreter snippets: bare start-up, and the libraries on top of it
+BARE = "import mujoco, numpy"
+LIBRARIES = {
+    "numba_s": BARE + "; from analytic.shell_pendulum.compiled import compiled_rhs; compiled_rhs('C')",
+    "matplotlib_s": BARE + "; from matplotlib.figure import Figure; "
+                           "from matplotlib.backends.backend_agg import FigureCanvasAgg",
+}
 
 
-def startup_s() -> float:
-    """Seconds for a fresh interpreter to import mujoco, numpy and numba (best of three)."""
+def fresh_s(code: str, repeat: int = 3) -> float:
+    """Best wall time [s] of ``python -c code`` in a fresh interpreter."""
     best = float("inf")
-    for _ in range(3):
+    for _ in range(repeat):
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "import mujoco, numpy, numba"], check=True)
+        subprocess.run([sys.executable, "-c", code], check=True)
         best = min(best, time.perf_counter() - t0)
     return best
 
 
-def raw_seconds(result) -> tuple[float, int]:
-    """(seconds, steps) of plain ``mj_step`` for every MuJoCo side of a :class:`RunResult`."""
-    raw, steps = 0.0, 0
-    for res in result.scenarios.values():
-        for traj in res.runs.values():
-            dt = traj.meta.get("timestep")
-            n = int(traj.meta.get("steps") or (round(traj.time[-1] / dt) if dt else 0))
-            if not n:
-                continue
-            path = traj.meta.get("model")
-            if path is None or result.system.name == "shell_pendulum":
-                path = next(p for p in result.mjcfs if ("contact" in Path(p).name) ==
-                            (traj.meta.get("kind") == "contact"))
-            model = load_model(path)
-            data = mujoco.MjData(model)
-            t0 = time.perf_counter()
-            mujoco.mj_step(model, data, nstep=n)
-            raw += time.perf_counter() - t0
-            steps += n
-    return raw, steps
-
-
-def sweep_raw() -> tuple[float, int]:
-    from crossval.sweep import parse_set, run_sweep
-    system = get_system("shell_pendulum")
-    raw, steps = 0.0, 0
-    with tempfile.TemporaryDirectory() as tmp:
-        run_sweep(system, system.model_paths()[0], [parse_set("pendulum.mass=1:3:8")], "open_loop",
-                  Path(tmp) / "s", jobs=1)
-        for f in sorted((Path(tmp) / "s" / "variants").glob("*.xml")):
-            r, n = raw_seconds(run(system, [f], ["open_loop"], quick=True, checks=False))
-            raw, steps = raw + r, steps + n
-    return raw, steps
-
-
-def report_raw(names, variants: bool) -> tuple[float, int]:
-    raw, steps = 0.0, 0
-    for name in names:
-        r, n = raw_seconds(run(get_system(name), checks=False))
-        raw, steps = raw + r, steps + n
-    if variants:
-        from crossval.variants import Outside, variant_plans
-        for f, plan in variant_plans():
-            if not isinstance(plan, Outside):
-                r, n = raw_seconds(run(plan.system, [f], quick=True, checks=False))
-                raw, steps = raw + r, steps + n
-    return raw, steps
+def measure(argv: list[str]) -> dict:
+    """Run ``crossval argv --jobs 1`` in this process with the clock on; its MuJoCo time and wall."""
+    from crossval.cli import main
+    with tempfile.TemporaryDirectory() as tmp, SteppingClock() as clock, \
+            contextlib.redirect_stdout(io.StringIO()):
+        t0 = time.perf_counter()
+        code = main(argv + ["--jobs", "1", "--quiet", "--out", str(Path(tmp) / "out")])
+        wall = time.perf_counter() - t0
+    if code not in (0, 1):
+        raise SystemExit(f"crossval {' '.join(argv)} exited with {code}")
+    return {"mujoco_cpu_s": clock.mujoco_s, "stepping_calls": clock.calls, "one_job_wall_s": wall}
 
 
 def main() -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--jobs", type=int, default=2, help="cores the floors assume (default 2)")
+    ap.add_argument("--only", choices=sorted(COMMANDS), help="measure this command alone")
+    ap.add_argument("--measure", choices=sorted(COMMANDS), help=argparse.SUPPRESS)
     args = ap.parse_args()
-    start = startup_s()
-    out = {"startup_s": start, "jobs": args.jobs}
-    for key, measure in (("sweep_s", sweep_raw),
-                         ("report_shell_pendulum_s", lambda: report_raw(["shell_pendulum"], False)),
-                         ("report_all_s", lambda: report_raw(["shell_pendulum", "sphericle", "butterfly"],
-                                                             True))):
-        raw, steps = measure()
-        out[key] = {"raw_mujoco_s": raw, "mujoco_steps": steps, "floor_s": start + raw / args.jobs}
-    print(f"{'command':26s} {'MuJoCo steps':>13s} {'raw s':>7s} {'floor s':>8s}   (start-up {start:.2f} s)")
-    for key in ("sweep_s", "report_shell_pendulum_s", "report_all_s"):
+    if args.measure:                       # the child of one command's measurement
+        print(json.dumps(measure(COMMANDS[args.measure])))
+        return {}
+    start = fresh_s(BARE)
+    libs = {k: max(0.0, fresh_s(code) - start) for k, code in LIBRARIES.items()}
+    out = {"startup_s": start, "jobs": args.jobs, **libs}
+    for key, argv in COMMANDS.items():
+        if args.only not in (None, key):
+            continue
+        # each command in a fresh interpreter, so that its imports count in its rest
+        done = subprocess.run([sys.executable, __file__, "--measure", key], check=True,
+                              capture_output=True, text=True)
+        r = json.loads(done.stdout.strip().splitlines()[-1])
+        r["floor_mujoco_s"] = start + r["mujoco_cpu_s"] / args.jobs
+        r["floor_required_s"] = start + (r["mujoco_cpu_s"] + sum(libs.values())) / args.jobs
+        r["rest_cpu_s"] = max(0.0, r["one_job_wall_s"] - r["mujoco_cpu_s"])
+        out[key] = r
+    print(f"start-up {start:.2f} s; numba with one compiled rhs +{libs['numba_s']:.2f} s; "
+          f"matplotlib figure + Agg +{libs['matplotlib_s']:.2f} s; floors on {args.jobs} cores")
+    print(f"{'command':26s} {'MuJoCo CPU s':>12s} {'other CPU s':>11s} {'floor s':>8s} "
+          f"{'with libraries s':>16s}")
+    for key in (k for k in COMMANDS if k in out):
         r = out[key]
-        print(f"{key:26s} {r['mujoco_steps']:13d} {r['raw_mujoco_s']:7.2f} {r['floor_s']:8.2f}")
+        print(f"{key:26s} {r['mujoco_cpu_s']:12.2f} {r['rest_cpu_s']:11.2f} "
+              f"{r['floor_mujoco_s']:8.2f} {r['floor_required_s']:16.2f}")
     print(json.dumps(out))
     return out
 

@@ -1,15 +1,15 @@
-"""How far from the limit: harness time against raw MuJoCo stepping of the same steps (one run).
+"""How far from the limit: harness time against MuJoCo's own stepping time in the same run.
 
     python benchmarks/bench_overhead.py [--json FILE]
 
 For every built-in system, the quick run of every scenario on one process
 (``harness.run(system, quick=True, jobs=1, checks=False)``): its wall time
-against the time plain ``mj_step`` takes for the same number of steps of the
-same models (each MuJoCo side's ``meta["steps"]``, stepped in one call from its
-model's initial state). The ratio is the harness's overhead over the limit
-(aim <= 1.5; it includes the analytic sides, the observables and the judging).
-Also per system: the analytic and MuJoCo sides' own times. The machine is
-shared and noisy: read ratios.
+against the CPU time spent inside MuJoCo's stepping calls during that run
+(``mj_step`` and rollouts, clocked by :class:`_timing.SteppingClock`: the very
+steps taken, from the states they were taken in). The ratio is the harness's
+overhead over the limit (aim <= 1.5; it includes the analytic sides, the
+observables and the judging). Also per system: the analytic and MuJoCo sides'
+own times. The machine is shared and noisy: read ratios.
 """
 from __future__ import annotations
 
@@ -17,46 +17,31 @@ import argparse
 import json
 import time
 
-import mujoco
-
+from _timing import SteppingClock
 from crossval.core.harness import run
-from crossval.core.mjcf import load_model
 from crossval.systems import get_system
 
 SYSTEMS = ("shell_pendulum", "sphericle", "butterfly")
 
 
-def raw_steps(path, steps: int) -> float:
-    """Seconds of ``steps`` plain ``mj_step`` calls of the model (stepped in one call)."""
-    model = load_model(path)
-    data = mujoco.MjData(model)
-    t0 = time.perf_counter()
-    mujoco.mj_step(model, data, nstep=steps)
-    return time.perf_counter() - t0
-
-
 def measure(name: str) -> dict:
     system = get_system(name)
     run(system, quick=True, jobs=1, checks=False)         # warm: code generated, caches loaded
-    t0 = time.perf_counter()
-    result = run(system, quick=True, jobs=1, checks=False)
-    wall = time.perf_counter() - t0
-    raw, analytic, twin, steps = 0.0, 0.0, 0.0, 0
+    with SteppingClock() as clock:
+        t0 = time.perf_counter()
+        result = run(system, quick=True, jobs=1, checks=False)
+        wall = time.perf_counter() - t0
+    raw, analytic, twin, steps = clock.mujoco_s, 0.0, 0.0, 0
     for res in result.scenarios.values():
-        for label, traj in res.runs.items():
+        for traj in res.runs.values():
             dt = traj.meta.get("timestep")
             n = int(traj.meta.get("steps") or (round(traj.time[-1] / dt) if dt else 0))
             if n:
-                path = traj.meta.get("model") or result.mjcfs[0]
-                if name == "shell_pendulum":    # two files: step the one this side ran
-                    path = next(p for p in result.mjcfs if ("contact" in p.name) ==
-                                (traj.meta.get("kind") == "contact"))
-                raw += raw_steps(path, n)
                 twin += traj.wall_s
                 steps += n
             else:
                 analytic += traj.wall_s
-    return {"harness_s": wall, "raw_mujoco_s": raw, "overhead_ratio": wall / raw if raw else None,
+    return {"harness_s": wall, "mujoco_cpu_s": raw, "overhead_ratio": wall / raw if raw else None,
             "mujoco_steps": steps, "mujoco_sides_s": twin, "analytic_sides_s": analytic,
             "analytic_over_mujoco": analytic / twin if twin else None}
 
@@ -66,12 +51,12 @@ def main() -> dict:
     ap.add_argument("--json", default=None, help="also write the results to this file")
     args = ap.parse_args()
     out = {name: measure(name) for name in SYSTEMS}
-    print(f"{'system':16s} {'harness s':>10s} {'raw MuJoCo s':>13s} {'overhead':>9s} "
+    print(f"{'system':16s} {'harness s':>10s} {'MuJoCo CPU s':>13s} {'overhead':>9s} "
           f"{'analytic/MuJoCo':>16s}")
     for name, r in out.items():
         ratio = "-" if r["overhead_ratio"] is None else f"{r['overhead_ratio']:.2f}"
         share = "-" if r["analytic_over_mujoco"] is None else f"{r['analytic_over_mujoco']:.2f}"
-        print(f"{name:16s} {r['harness_s']:10.2f} {r['raw_mujoco_s']:13.2f} {ratio:>9s} {share:>16s}")
+        print(f"{name:16s} {r['harness_s']:10.2f} {r['mujoco_cpu_s']:13.2f} {ratio:>9s} {share:>16s}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=1)

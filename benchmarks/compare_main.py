@@ -19,8 +19,10 @@ ratios):
 
 Each command runs ``--repeat`` times (default 2), base and now alternately, and
 the best of each is compared (the machine's noise is one-sided: it only slows
-a run down). ``benchmarks/bench_limits.py`` then gives each command's floor (start-up
-plus raw MuJoCo stepping of its steps over two cores): how far from the limit.
+a run down). ``benchmarks/bench_limits.py`` then gives each command's floors in
+the same run (start-up plus MuJoCo's CPU time inside the command over two cores,
+and that plus loading numba and matplotlib), and each target is printed as a
+wall time beside them: how far from the limit, and whether a target is below it.
 """
 from __future__ import annotations
 
@@ -65,8 +67,13 @@ print(10000 / (time.perf_counter() - t))
 """
 
 
-#: the three commands measured, by their keys in the result
+#: the commands measured, by their keys in the result
 COMMANDS = ("sweep_s", "report_shell_pendulum_s", "report_all_s", "sweep40_s")
+#: each target as a wall time [s], from the base's: the sweep 5x faster, the reports 0.35x, 0.5x
+TARGET_S = {"sweep_s": lambda b: b / 5, "report_shell_pendulum_s": lambda b: 0.35 * b,
+            "report_all_s": lambda b: 0.5 * b, "sweep40_s": lambda b: float("nan")}
+#: the commands whose floors bench_limits.py measures
+FLOOR_KEYS = ("sweep_s", "report_shell_pendulum_s", "report_all_s")
 
 
 def run(cmd, cwd, tree: Path | None, timeout=3600) -> tuple[float, subprocess.CompletedProcess]:
@@ -94,7 +101,7 @@ def main() -> dict:
     ap.add_argument("--repeat", type=int, default=2, help="runs of each command, best kept")
     ap.add_argument("--json", default=None)
     ap.add_argument("--only", choices=COMMANDS, default=None,
-                    help="measure this command alone (no held rate, tests or floors)")
+                    help="measure this command alone (and its floors; no held rate or tests)")
     args = ap.parse_args()
     res: dict = {"base": args.base}
     with tempfile.TemporaryDirectory(prefix="crossval-base-") as tmp:
@@ -132,7 +139,7 @@ def main() -> dict:
                     walls[name].append(wall)
             times = {name: min(w) for name, w in walls.items()}
             res[key] = times | {"runs": walls, "now_over_base": times["now"] / times["base"],
-                                "target": target}
+                                "target": target, "target_s": TARGET_S[key](times["base"])}
 
         if not (args.skip_tests or args.only):
             per = {}
@@ -148,8 +155,9 @@ def main() -> dict:
                             "now_over_base": n / b if b else None, "target": "<= 0.6",
                             "base_suite_wall_s": per["base"][0], "now_suite_wall_s": per["now"][0],
                             "base_summary": per["base"][2], "now_summary": per["now"][2]}
-    if not args.only:
-        _, done = run([PY, str(ROOT / "benchmarks" / "bench_limits.py")], ROOT, None)
+    if args.only in (None, *FLOOR_KEYS):
+        _, done = run([PY, str(ROOT / "benchmarks" / "bench_limits.py")]
+                      + (["--only", args.only] if args.only else []), ROOT, None)
         res["floors"] = json.loads(done.stdout.strip().splitlines()[-1])
     print(f"{'measure':28s} {'base':>10s} {'now':>10s} {'ratio':>8s}  target")
     if "held_segments_per_s" in res:
@@ -157,9 +165,15 @@ def main() -> dict:
         print(f"{'held segments/s':28s} {h['base']:10.0f} {h['now']:10.0f} {h['ratio']:8.1f}  {h['target']}")
     for key in (k for k in COMMANDS if k in res):
         r = res[key]
-        floor = res["floors"][key]["floor_s"] if "floors" in res and key in res["floors"] else None
-        print(f"{key:28s} {r['base']:10.1f} {r['now']:10.1f} {r['now_over_base']:8.2f}  {r['target']}"
-              + (f"  (floor {floor:.1f} s: now is {r['now'] / floor:.1f}x the floor)" if floor else ""))
+        print(f"{key:28s} {r['base']:10.1f} {r['now']:10.1f} {r['now_over_base']:8.2f}  {r['target']}")
+    if "floors" in res:
+        print(f"\n{'command':28s} {'target s':>9s} {'now s':>7s} {'floor s':>8s} "
+              f"{'with libraries s':>16s}  (floors: benchmarks/bench_limits.py, this run)")
+        for key in (k for k in FLOOR_KEYS if k in res and k in res["floors"]):
+            r, f = res[key], res["floors"][key]
+            below = "  the target is below the floor" if r["target_s"] < f["floor_required_s"] else ""
+            print(f"{key:28s} {r['target_s']:9.2f} {r['now']:7.2f} {f['floor_mujoco_s']:8.2f} "
+                  f"{f['floor_required_s']:16.2f}{below}")
     if "tests" in res:
         t = res["tests"]
         print(f"{'tests (common ids) s':28s} {t['base_s']:10.1f} {t['now_s']:10.1f} "
