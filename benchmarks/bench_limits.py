@@ -22,6 +22,10 @@ Three floors follow, each a lower bound for ``jobs`` cores used perfectly:
     from the cache (the compiled analytic side), and matplotlib's figure and
     Agg canvas (the figures). Parallel work cannot start before the analytic
     code exists in some process, so this bound is generous;
+``ideal_split_s``
+    start-up plus the command's one-job wall time (below) over ``jobs``: this
+    code's whole work spread over the cores with nothing serial, a bound for
+    this implementation (the floors above bound any);
 ``rest_cpu_s``
     the command's wall time on one job, in a fresh process that has imported
     only mujoco and numpy, minus the MuJoCo time: all the other work it does
@@ -103,16 +107,17 @@ def main() -> dict:
         r = json.loads(done.stdout.strip().splitlines()[-1])
         r["floor_mujoco_s"] = start + r["mujoco_cpu_s"] / args.jobs
         r["floor_required_s"] = start + (r["mujoco_cpu_s"] + sum(libs.values())) / args.jobs
+        r["ideal_split_s"] = start + r["one_job_wall_s"] / args.jobs
         r["rest_cpu_s"] = max(0.0, r["one_job_wall_s"] - r["mujoco_cpu_s"])
         out[key] = r
     print(f"start-up {start:.2f} s; numba with one compiled rhs +{libs['numba_s']:.2f} s; "
           f"matplotlib figure + Agg +{libs['matplotlib_s']:.2f} s; floors on {args.jobs} cores")
     print(f"{'command':26s} {'MuJoCo CPU s':>12s} {'other CPU s':>11s} {'floor s':>8s} "
-          f"{'with libraries s':>16s}")
+          f"{'with libraries s':>16s} {'ideal split s':>13s}")
     for key in (k for k in COMMANDS if k in out):
         r = out[key]
         print(f"{key:26s} {r['mujoco_cpu_s']:12.2f} {r['rest_cpu_s']:11.2f} "
-              f"{r['floor_mujoco_s']:8.2f} {r['floor_required_s']:16.2f}")
+              f"{r['floor_mujoco_s']:8.2f} {r['floor_required_s']:16.2f} {r['ideal_split_s']:13.2f}")
     print(json.dumps(out))
     return out
 

@@ -168,12 +168,12 @@ def main() -> dict:
         print(f"{key:28s} {r['base']:10.1f} {r['now']:10.1f} {r['now_over_base']:8.2f}  {r['target']}")
     if "floors" in res:
         print(f"\n{'command':28s} {'target s':>9s} {'now s':>7s} {'floor s':>8s} "
-              f"{'with libraries s':>16s}  (floors: benchmarks/bench_limits.py, this run)")
+              f"{'with libraries s':>16s} {'ideal split s':>13s}  (bench_limits.py, this run)")
         for key in (k for k in FLOOR_KEYS if k in res and k in res["floors"]):
             r, f = res[key], res["floors"][key]
             below = "  the target is below the floor" if r["target_s"] < f["floor_required_s"] else ""
             print(f"{key:28s} {r['target_s']:9.2f} {r['now']:7.2f} {f['floor_mujoco_s']:8.2f} "
-                  f"{f['floor_required_s']:16.2f}{below}")
+                  f"{f['floor_required_s']:16.2f} {f['ideal_split_s']:13.2f}{below}")
     if "tests" in res:
         t = res["tests"]
         print(f"{'tests (common ids) s':28s} {t['base_s']:10.1f} {t['now_s']:10.1f} "
