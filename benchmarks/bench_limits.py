@@ -20,8 +20,8 @@ Three floors follow, each a lower bound for ``jobs`` cores used perfectly:
     that plus, over ``jobs``, what loading the libraries the command cannot do
     without costs in a fresh process: numba with one compiled right-hand side
     from the cache (the compiled analytic side), and matplotlib's figure and
-    Agg canvas (the figures). Parallel work cannot start before the analytic
-    code exists in some process, so this bound is generous;
+    Agg canvas (the figures). Dividing these by ``jobs`` too is generous: one
+    process loads a library, it cannot be split over the cores;
 ``ideal_split_s``
     start-up plus the command's one-job wall time (below) over ``jobs``: this
     code's whole work spread over the cores with nothing serial, a bound for
