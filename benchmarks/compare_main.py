@@ -165,7 +165,9 @@ def main() -> dict:
         print(f"{'held segments/s':28s} {h['base']:10.0f} {h['now']:10.0f} {h['ratio']:8.1f}  {h['target']}")
     for key in (k for k in COMMANDS if k in res):
         r = res[key]
-        print(f"{key:28s} {r['base']:10.1f} {r['now']:10.1f} {r['now_over_base']:8.2f}  {r['target']}")
+        # the ratio as the target states it: base/now for "faster", now/base for "the time"
+        ratio = 1 / r["now_over_base"] if r["target"].startswith("base/now") else r["now_over_base"]
+        print(f"{key:28s} {r['base']:10.1f} {r['now']:10.1f} {ratio:8.2f}  {r['target']}")
     if "floors" in res:
         print(f"\n{'command':28s} {'target s':>9s} {'now s':>7s} {'floor s':>8s} "
               f"{'with libraries s':>16s} {'ideal split s':>13s}  (bench_limits.py, this run)")
