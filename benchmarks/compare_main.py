@@ -126,7 +126,7 @@ def main() -> dict:
                 ("report_shell_pendulum_s", ["report", "--system", "shell_pendulum"], "now/base <= 0.35"),
                 ("report_all_s", ["report"], "now/base <= 0.5"),
                 ("sweep40_s", ["sweep", "shell_pendulum", "--set", "pendulum.mass=1:3:40", "--jobs", "2"],
-                 "context (no target): 40 variants, the steady rate of a long sweep")):
+                 "base/now, context (no target): 40 variants, the steady rate of a long sweep")):
             if args.only not in (None, key):
                 continue
             walls: dict[str, list[float]] = {"base": [], "now": []}
