@@ -79,6 +79,7 @@ class MechanicsModel:
     _rhs: Callable = field(repr=False, default=None)
     _dependent: Callable | None = field(repr=False, default=None)
     _outputs: Callable | None = field(repr=False, default=None)
+    _mass: Callable | None = field(repr=False, default=None)
 
     # ------------------------------------------------------------------ use
     def rhs(self, t: float, x, u_in, p) -> np.ndarray:
@@ -122,6 +123,30 @@ class MechanicsModel:
         if self._dependent is None:
             return np.zeros(0)
         return self._dependent(t, x, u_in, p)
+
+    @property
+    def has_mass_matrix(self) -> bool:
+        """Whether :meth:`mass_matrix` is available (Kane; Lagrange without constraints)."""
+        return self._mass is not None
+
+    def mass_matrix(self, t: float, x, u_in, p) -> np.ndarray:
+        """The mass matrix of the equations of the independent speeds, at state ``x``.
+
+        For Kane's method the equations ``Fr + Fr* = 0`` of the independent speeds, with the
+        dependent speeds' rates eliminated through the differentiated velocity constraints
+        (``M_red = k_d,ind + k_d,dep C``, ``C = -A_dep^-1 A_ind``); for Lagrange's the
+        matrix of ``d/dt dL/dq' - dL/dq = Q``.  Rows and columns in the order of the state's
+        speeds.  Units: those of the equations (kg, kg m, kg m^2 in SI).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_speeds, n_speeds)
+        """
+        if self._mass is None:
+            raise ValueError("this model has no mass matrix (from_function, or Lagrange with "
+                             "constraints)")
+        x, u_in, p = self._check(x, u_in, p)
+        return np.asarray(self._mass(float(t), x, u_in, p), dtype=float)
 
     def outputs(self, t: float, x, u_in, p) -> dict[str, float]:
         """User-defined observables at one state, by name (units as defined)."""
@@ -258,12 +283,25 @@ class MechanicsModel:
             args = sym.args(t, x, dependent(t, x, u_in, p), u_in, p)
             return np.linalg.solve(m_fn(*args), np.ravel(f_fn(*args)))[order]
 
+        n, npi = len(kq), len(u)
+        # Kane's dynamic rows are those of kane.u's independent speeds, in its order; the
+        # state's speed j is kane.u[ind[j]], whose equation is row ind[j]
+        ind, dcols = [ku.index(s) for s in u], [ku.index(s) for s in dep]
+
+        def mass(t, x, u_in, p):
+            K = np.asarray(m_fn(*sym.args(t, x, dependent(t, x, u_in, p), u_in, p)), float)[n:, n:]
+            kd, A = K[ind], K[npi:]
+            M = kd[:, ind]
+            if dcols:
+                M = M - kd[:, dcols] @ np.linalg.solve(A[:, dcols], A[:, ind])
+            return M
+
         names = tuple(symbol_name(s) for s in q + u)
         out_fn = output_fn(outputs, sym, kdmap, lambda t, x, ui, p: sym.args(
             t, x, dependent(t, x, ui, p), ui, p))
         return cls(names, len(q), tuple(map(str, params)), sym.input_names,
                    tuple(symbol_name(s) for s in dep), tuple(outputs or {}), rhs,
-                   dependent if dep else None, out_fn)
+                   dependent if dep else None, out_fn, mass)
 
     @classmethod
     def from_lagrange(cls, lagrange: me.LagrangesMethod, q: Sequence,
@@ -302,8 +340,15 @@ class MechanicsModel:
             args = sym.args(t, x, np.zeros(0), u_in, p)
             return np.linalg.solve(m_fn(*args), np.ravel(f_fn(*args)))[order]
 
+        perm = [lq.index(s) for s in q]
+
+        def mass(t, x, u_in, p):
+            K = np.asarray(m_fn(*sym.args(t, x, np.zeros(0), u_in, p)), float)[n:2 * n, n:2 * n]
+            return K[np.ix_(perm, perm)]
+
+        constrained = bool(getattr(lagrange, "coneqs", None))
         names = tuple(symbol_name(s) for s in q) + tuple(f"d{symbol_name(s)}/dt" for s in q)
         out_fn = output_fn(outputs, sym, {}, lambda t, x, ui, p: sym.args(
             t, x, np.zeros(0), ui, p))
         return cls(names, n, tuple(map(str, params)), sym.input_names, (),
-                   tuple(outputs or {}), rhs, None, out_fn)
+                   tuple(outputs or {}), rhs, None, out_fn, None if constrained else mass)

@@ -214,6 +214,10 @@ class ModelSystem(System):
                       note="slope of log(error) vs log(dt); informational")
                 for integ, order in orders.items()]
 
+    def equations(self, params, mjcfs, references):
+        from .api_equations import spec
+        return spec(self, params, mjcfs, references)
+
     # -- presentation -----------------------------------------------------------------------
     def figures(self, result, out_dir):
         from .api_report import figures

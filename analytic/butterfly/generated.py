@@ -38,7 +38,7 @@ from functools import lru_cache
 import numpy as np
 
 from analytic.held.abi import RHS_SIGNATURE_TEXT
-from analytic.held.codegen import load_rhs, package_key_source
+from analytic.held.codegen import lambdified_source, load_rhs, package_key_source
 from analytic.held.store import CacheEntry, cached
 
 GROUPS = ("model1_centre", "model1_outline", "model2")
@@ -63,23 +63,10 @@ def _check(group: str, flavour: str) -> None:
                          f"flavours {FLAVOURS}")
 
 
-def _printer():
-    """sympy's Python printer with the settings ``lambdify(modules="math")`` uses."""
-    from sympy.printing.pycode import PythonCodePrinter
-    return PythonCodePrinter({"fully_qualified_modules": False, "inline": True,
-                              "allow_unknown_functions": True, "user_functions": {}})
-
-
 def _lambdified(name: str, args, exprs) -> tuple[str, set[str]]:
     """The text ``sympy.lambdify(args, tuple(exprs), modules="math", cse=True)`` executes, as
     ``def name``, and the math names it uses (a test checks it against lambdify, value for value)."""
-    import sympy as sp
-    pr = _printer()
-    subs, reduced = sp.cse(tuple(exprs), list=False)
-    lines = [f"def {name}({', '.join(a.name for a in args)}):"]
-    lines += [f"    {pr.doprint(v)} = {pr.doprint(e)}" for v, e in subs]
-    lines.append(f"    return ({', '.join(pr.doprint(e) for e in reduced)},)")
-    return "\n".join(lines) + "\n", set(pr.module_imports.get("math", ()))
+    return lambdified_source(name, args, exprs)
 
 
 @lru_cache(maxsize=None)

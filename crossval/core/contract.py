@@ -275,6 +275,13 @@ class System(ABC):
         """The report section's prose (markdown) and landing-table headlines."""
         return SectionText("")
 
+    # -- the equation-level check ---------------------------------------------------------
+    def equations(self, params: Any, mjcfs: Sequence[Path], references: Mapping[str, Trajectory]):
+        """The analytic models' equations and their state maps into the twins, for the
+        equation-level check (:class:`crossval.core.equations.EquationSpec`; None: none).
+        ``references``: each scenario's reference run, where there is one (possibly empty)."""
+        return None
+
     def animation(self, result: Any, scenario: str) -> AnimationSpec | None:
         """The twin and its analytic ghost for one finished scenario (None: not animated)."""
         return None

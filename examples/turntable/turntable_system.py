@@ -28,7 +28,19 @@ OMEGA = 1.5            # rad/s, the table rate held over the run
 
 
 def _penetration(model) -> float:
-    """Static penetration (m) of the ball resting on the still table: the MuJoCo start height."""
+    """Static penetration (m) of the ball resting on the still table: the MuJoCo start height
+    (simulated once per compiled contact setting, then remembered)."""
+    key = (model.opt.timestep, model.geom_solref.tobytes(), model.geom_solimp.tobytes(),
+           model.geom_size.tobytes(), model.body_mass.tobytes(), model.opt.gravity.tobytes())
+    if key not in _PENETRATION:
+        _PENETRATION[key] = _settled_penetration(model)
+    return _PENETRATION[key]
+
+
+_PENETRATION: dict = {}
+
+
+def _settled_penetration(model) -> float:
     data = mujoco.MjData(model)
     data.qpos[model.joint("ball_free").qposadr[0] + 2] = model.geom("ball_geom").size[0]
     mujoco.mj_step(model, data, nstep=int(round(0.5 / model.opt.timestep)))

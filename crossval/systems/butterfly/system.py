@@ -88,6 +88,10 @@ class ButterflySystem(System):
     def simulate_reference(self, params, scenario):
         return runs.run_model1(params, scenario)
 
+    def equations(self, params, mjcfs, references):
+        from .equations import spec
+        return spec(params, [str(p) for p in mjcfs], references)
+
     def checks(self, params, mjcfs, quick: bool = False) -> Checks:
         from . import checks as _checks
         return _checks.checks(params, mjcfs, quick)

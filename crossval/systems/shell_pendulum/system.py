@@ -126,6 +126,10 @@ class ShellPendulum(System):
         from . import section
         return section.section(result)
 
+    def equations(self, params, mjcfs, references):
+        from .equations import spec
+        return spec(params, [str(p) for p in mjcfs])
+
     animated_scenario = "open_loop"
 
     def animation(self, result, scenario):

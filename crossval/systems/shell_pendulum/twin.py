@@ -55,6 +55,18 @@ class ShellPendulumSim:
         self._axis_world = np.asarray(lay.rolling_axis)
         # rolling axis in the shell frame (the pendulum hinge axis)
         self._axis_local = np.asarray(model.jnt_axis[model.body_jntadr[lay.pendulum]], float)
+        # where write_state writes (pendulum first, then the shell's coordinates)
+        if lay.kind == "planar":
+            self._qpos_index = [lay.pendulum_qpos, lay.shell_angle_qpos, lay.shell_x_qpos]
+            self._qvel_index = [lay.pendulum_dof, lay.shell_angle_dof, lay.shell_x_dof]
+        else:
+            q0, d0 = lay.shell_x_qpos, lay.shell_x_dof
+            self._qpos_index = [lay.pendulum_qpos, *range(q0, q0 + 3),
+                                *range(lay.shell_angle_qpos, lay.shell_angle_qpos + 4)]
+            self._qvel_index = [lay.pendulum_dof, *range(d0, d0 + 6)]
+        self._x0 = float(model.qpos0[lay.shell_x_qpos])
+        if lay.kind == "contact":
+            self._y0, self._z0 = (float(v) for v in model.qpos0[lay.shell_x_qpos + 1:lay.shell_x_qpos + 3])
         self.settle_report: dict | None = None
 
     # -- state <-> observables ------------------------------------------------------
@@ -71,29 +83,33 @@ class ShellPendulumSim:
         """
         if settle is None:
             settle = self.SETTLE_S if not any(theta0) and not any(dtheta0) else 0.0
-        m, lay, R = self.model, self.layout, self.params.shell_radius
-        mujoco.mj_resetData(m, data)
-        tb, tp = theta0
-        wb, wp = dtheta0
-        data.qpos[lay.pendulum_qpos] = tp - tb
-        data.qvel[lay.pendulum_dof] = wp - wb
-        if lay.kind == "planar":
-            data.qpos[lay.shell_angle_qpos] = tb
-            data.qpos[lay.shell_x_qpos] = m.qpos0[lay.shell_x_qpos] - R * tb
-            data.qvel[lay.shell_angle_dof] = wb
-            data.qvel[lay.shell_x_dof] = -R * wb
+        mujoco.mj_resetData(self.model, data)
+        self.write_state(data, theta0, dtheta0)
+        if self.layout.kind == "contact" and settle > 0.0:
+            self._settle(data, settle)
+        mujoco.mj_forward(self.model, data)
+
+    def write_state(self, data: mujoco.MjData, theta, dtheta) -> None:
+        """Write ``qpos`` and ``qvel`` of the rolling state at absolute angles ``theta =
+        (theta_b, theta_p)`` [rad] and rates ``dtheta`` [rad/s] (the rest of ``data`` as it is):
+        the state map of the analytic models into this twin."""
+        tb, tp = theta
+        wb, wp = dtheta
+        q, v = data.qpos, data.qvel
+        R = self.params.shell_radius
+        qi, vi = self._qpos_index, self._qvel_index
+        q[qi[0]], v[vi[0]] = tp - tb, wp - wb
+        if self.layout.kind == "planar":
+            q[qi[1]], q[qi[2]] = tb, self._x0 - R * tb
+            v[vi[1]], v[vi[2]] = wb, -R * wb
         else:
-            a = self._axis_world
-            quat = np.concatenate([[np.cos(tb / 2)], np.sin(tb / 2) * a])
-            q0 = lay.shell_angle_qpos
-            data.qpos[q0:q0 + 4] = quat
-            data.qpos[lay.shell_x_qpos] -= R * tb
-            d0 = lay.shell_x_dof
-            data.qvel[d0] = -R * wb
-            data.qvel[d0 + 3:d0 + 6] = wb * self._axis_local
-            if settle > 0.0:
-                self._settle(data, settle)
-        mujoco.mj_forward(m, data)
+            c, s = np.cos(tb / 2), np.sin(tb / 2)
+            ax, ay, az = self._axis_world
+            q[qi[1]], q[qi[2]], q[qi[3]] = self._x0 - R * tb, self._y0, self._z0
+            q[qi[4]], q[qi[5]], q[qi[6]], q[qi[7]] = c, s * ax, s * ay, s * az
+            bx, by, bz = self._axis_local
+            v[vi[1]], v[vi[2]], v[vi[3]] = -R * wb, 0.0, 0.0
+            v[vi[4]], v[vi[5]], v[vi[6]] = wb * bx, wb * by, wb * bz
 
     def _settle(self, data: mujoco.MjData, duration: float) -> None:
         """Let the contact model come to rest on the floor at zero input, then reset the clock.

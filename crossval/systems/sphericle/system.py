@@ -77,6 +77,10 @@ class Sphericle(System):
         return section.section(result)
 
     # -- the harness's generic studies and the animation --------------------------------
+    def equations(self, params: Params, mjcfs: Sequence[Path], references):
+        from .equations import spec
+        return spec(params, [str(p) for p in mjcfs], references)
+
     def simulate_twin(self, params: Params, model: Any, path: Path, scenario: Scenario) -> Trajectory:
         """The twin compiled as ``model`` (a variant of ``path``) on ``scenario``: the start protocol,
         then the held law (:func:`.twin.simulate`)."""

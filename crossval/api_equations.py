@@ -1,0 +1,104 @@
+"""The equation-level check of a :class:`~crossval.api.ModelSystem`, from the maps it already has.
+
+A user's model gets the check with no line more of code: the analytic model is the user's
+``MechanicsModel`` (its right-hand side; its mass matrix where Kane's or Lagrange's method
+gives one), the state map is the user's ``to_mujoco`` with the inputs written to their
+actuators, and the Jacobian and the velocity-product term of the map are taken by
+differences (:mod:`crossval.core.equations.stencil`).  The states:
+
+* configurations (and times) the scenarios' analytic runs visit, so that whatever
+  constraints the coordinates carry (unit quaternions, say) hold;
+* speeds and inputs drawn uniformly in the range those runs span, widened on each side by
+  its width (at least 1 in their units): independent speeds and inputs are free at any
+  configuration;
+* plus states along each run.
+"""
+from __future__ import annotations
+
+from functools import partial
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .core.equations import EquationModel, EquationSpec, Sample, TwinMap, evenly
+
+BOX = ("configurations (and times) the scenarios' analytic runs visit; speeds and inputs "
+       "uniform in the range those runs span, widened on each side by its width (at least 1 "
+       "in their units): independent speeds and inputs are free at any configuration")
+
+
+def _inputs(ref, names) -> np.ndarray:
+    """(N, n_inputs) held inputs at the run's samples (the last sample keeps the last value)."""
+    n = len(ref.time)
+    out = np.zeros((n, len(names)))
+    for j, name in enumerate(names):
+        v = np.asarray(ref.inputs.get(name, ()), float)
+        if v.size:
+            out[:len(v), j] = v
+            out[len(v):, j] = v[-1]
+    return out
+
+
+def _widened(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    lo, hi = values.min(axis=0), values.max(axis=0)
+    w = np.maximum(hi - lo, 1.0)
+    return lo - w, hi + w
+
+
+class _Box:
+    """Configurations from the runs, speeds and inputs in their widened ranges."""
+
+    def __init__(self, refs, n_q: int, names):
+        rows = [(t, x, u) for ref in refs.values()
+                for t, x, u in zip(ref.time, ref["state"], _inputs(ref, names))]
+        self.times = np.array([r[0] for r in rows])
+        self.states = np.array([r[1] for r in rows])
+        taus = np.array([r[2] for r in rows]).reshape(len(rows), len(names))
+        self.n_q = n_q
+        self.u_lo, self.u_hi = _widened(self.states[:, n_q:])
+        self.t_lo, self.t_hi = (_widened(taus) if len(names) else (np.zeros(0), np.zeros(0)))
+
+    def draw(self, rng: np.random.Generator) -> Sample:
+        k = int(rng.integers(len(self.states)))
+        x = self.states[k].copy()
+        x[self.n_q:] = rng.uniform(self.u_lo, self.u_hi)
+        return Sample(float(self.times[k]), x, rng.uniform(self.t_lo, self.t_hi))
+
+
+def _along(names, ref, n: int) -> list[Sample]:
+    taus = _inputs(ref, names)
+    states = ref["state"]
+    return [Sample(float(ref.time[i]), np.array(states[i], float), taus[i])
+            for i in evenly(len(states), n)]
+
+
+def _put(system, p, actuators, model, data, t, x, tau) -> None:
+    system.to_mujoco(model, data, t, x, tau, p)
+    data.ctrl[actuators] = tau
+
+
+def spec(system, params, mjcfs, refs) -> EquationSpec | None:
+    """The check of ``system`` (a ModelSystem), or None with no runs to take states from."""
+    model = system.model
+    if model.n_q is None or not refs:
+        return None
+    p = np.asarray(params, float)
+    names = model.input_names
+    speeds = model.state_names[model.n_q:]
+    units = tuple(system.units.get(s, "") for s in speeds)
+    twins = []
+    for i, path in enumerate(mjcfs):
+        m = mujoco.MjModel.from_xml_path(str(path))
+        acts = [m.actuator(system.inputs[c]).id for c in names]
+        devices = tuple(m.actuator(a).name for a in range(m.nu) if a not in acts)
+        label = "mujoco" if i == 0 else f"mujoco_{Path(path).stem}"
+        twins.append(TwinMap(label, Path(path), partial(_put, system, p, acts),
+                             devices=devices))
+    box = _Box(refs, model.n_q, names)
+    mass = (lambda t, x, tau: model.mass_matrix(t, x, tau, p)) if model.has_mass_matrix else None
+    em = EquationModel("analytic", speeds, units, tuple(range(model.n_q, len(model.state_names))),
+                       names, lambda t, x, tau: model.rhs(t, x, tau, p), tuple(twins), box.draw,
+                       partial(_along, names), mass_matrix=mass,
+                       description=f"{system.name}'s analytic model")
+    return EquationSpec((em,), BOX, "analytic")

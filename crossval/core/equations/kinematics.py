@@ -1,0 +1,244 @@
+"""The kinematic half of the check: do the model's velocities satisfy MuJoCo's constraints,
+and is the state map consistent with itself?
+
+*Constraints.* At the model's state, MuJoCo's equality rows and the rows of every contact
+the model rolls on (closer than the twin's ``contact_distance``, or penetrating) must see
+zero velocity: ``J_efc qvel = 0`` (MuJoCo's ``efc_vel``; a contact's rows as MuJoCo forms
+them, the relative velocity at the contact point in the contact frame), in m/s or rad/s.
+MuJoCo puts a contact's point midway between the two surfaces, ``|dist|/2`` from each, where
+two rolling bodies' velocities differ by ``|omega_rel| |dist|/2``: that much of a
+translational row is the contact's depth at the mapped configuration (a soft contact's
+penetration, a polyline's chord), not the model's kinematics, and is allowed; so is
+``|omega_rel|`` times the twin's ``contact_offset``, how far a faceted device moves the
+contact point along the surface.  A wrong rolling constraint shows here, not in the dynamics (the dynamics are
+then those of the wrong constraint, projected consistently).  Contacts are looked up with a
+detection margin of the twin's ``contact_distance`` on a private copy of the compiled model,
+so that a contact exactly at touching (distance 0) is found; the copy is used for nothing
+else.  Actuators that realize a constraint (a stiff damper, named as the twin's
+``devices``) must see zero velocity too.
+
+*The state map.* ``qvel`` must be the time derivative of ``qpos`` along the model's flow
+(``mj_differentiatePos`` of the mapped configurations, eighth-order central differences
+with their error bound), and ``qvel`` must be affine in the model's speeds (``qvel(u) =
+J u + qvel(0)``). A free joint's angular velocity written in the world frame instead of the
+body frame, or a sign convention flipped, fails here.
+"""
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from . import stencil
+from .probe import TwinProbe
+from .spec import Sample
+
+_CONTACT_TYPES = {int(mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC),
+                  int(mujoco.mjtConstraint.mjCNSTR_CONTACT_FRICTIONLESS),
+                  int(mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL)}
+_EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+
+
+@dataclass
+class KinematicState:
+    """One state's constraint velocities and map residuals, by name (m/s or rad/s)."""
+
+    constraints: dict[str, tuple[float, float]]
+    map_residuals: dict[str, float]
+    map_scale: float
+    map_bound: float
+
+
+def _name(m: mujoco.MjModel, obj, i: int, fallback: str) -> str:
+    name = mujoco.mj_id2name(m, obj, i)
+    return name if name else f"{fallback} {i}"
+
+
+class KinematicProbe:
+    """The constraint and map checks of one model against one twin."""
+
+    def __init__(self, probe: TwinProbe):
+        self.probe = probe
+        twin = probe.twin
+        self.m = copy.deepcopy(probe.m)
+        self.m.geom_margin[:] = twin.contact_distance
+        self.m.geom_gap[:] = 0.0
+        self.m.pair_margin[:] = twin.contact_distance
+        self.m.pair_gap[:] = 0.0
+        self.d = mujoco.MjData(self.m)
+        self.devices = []
+        for name in twin.devices:
+            i = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+            if i < 0:
+                raise ValueError(f"{twin.path}: no actuator {name!r} (named as a device)")
+            self.devices.append((name, i))
+
+    def constraints(self, sample: Sample) -> dict[str, tuple[float, float]]:
+        """``{name: (velocity, allowance)}``: the largest |J_efc qvel| of each equality and near
+        contact (m/s; a contact's torsional and rolling rows in rad/s) and each device's
+        speed, with the part a contact's depth explains (below)."""
+        key = ("constraints", float(sample.t), np.asarray(sample.x, float).tobytes(),
+               np.asarray(sample.tau, float).tobytes())
+        hit = self.probe.cache.get(key)
+        if hit is None:
+            hit = self.probe.cache[key] = self._constraints(sample)
+        return hit
+
+    def _constraints(self, sample: Sample) -> dict[str, tuple[float, float]]:
+        m, d = self.m, self.d
+        mujoco.mj_resetData(m, d)
+        d.time = sample.t
+        self.probe.twin.put(m, d, sample.t, sample.x, sample.tau)
+        mujoco.mj_forward(m, d)
+        out: dict[str, tuple[float, float]] = {}
+
+        def add(key, v, allowance):
+            old = out.get(key, (0.0, 0.0))
+            out[key] = (max(old[0], v), max(old[1], allowance))
+        for row in range(d.nefc):
+            if int(d.efc_type[row]) == _EQUALITY:
+                name = _name(m, mujoco.mjtObj.mjOBJ_EQUALITY, int(d.efc_id[row]), "#")
+                add("equality " + name, abs(float(d.efc_vel[row])), 0.0)
+        for c, key in self._rolling_contacts():
+            v, w = self._relative(c)
+            allowance = float(np.linalg.norm(w)) * (abs(float(c.dist)) / 2.0
+                                                    + self.probe.twin.contact_offset)
+            frame = np.asarray(c.frame).reshape(3, 3)
+            rows = [abs(float(x)) for x in frame @ v]
+            if c.dim >= 4:
+                rows.append(abs(float(frame[0] @ w)))
+            if c.dim >= 6:
+                rows += [abs(float(x)) for x in frame[1:] @ w]
+            trans = max(rows[:3] if c.dim > 1 else rows[:1])
+            add(key, max([trans] + rows[3:]), allowance)
+        for name, i in self.devices:
+            add(f"device {name}", abs(float(d.actuator_velocity[i])), 0.0)
+        return out
+
+    def _rolling_contacts(self):
+        """The contacts the model rolls on: of each pair of geom families (``front_edge_12`` is
+        of ``front_edge``), the nearest, and those within a thousandth of ``contact_distance`` of it
+        (a ball over a vertex of a capsule chain touches both capsules); each nearer than
+        ``contact_distance`` or penetrating."""
+        m, d = self.m, self.d
+        limit = self.probe.twin.contact_distance
+        groups: dict[str, list] = {}
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if c.dist > limit:
+                continue
+            g1 = _name(m, mujoco.mjtObj.mjOBJ_GEOM, c.geom[0], "geom")
+            g2 = _name(m, mujoco.mjtObj.mjOBJ_GEOM, c.geom[1], "geom")
+            groups.setdefault(f"contact {_family(g1)}/{_family(g2)}", []).append(c)
+        for key, cs in groups.items():
+            nearest = min(c.dist for c in cs)
+            for c in cs:
+                if c.dist <= nearest + 1e-3 * limit:
+                    yield c, key
+
+    def _relative(self, c) -> tuple[np.ndarray, np.ndarray]:
+        """Velocity and angular velocity (world) of geom 2's body relative to geom 1's at the
+        contact point: MuJoCo's contact rows (``mj_jacDifPair``) before the frame."""
+        m, d = self.m, self.d
+        jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        v, w = np.zeros(3), np.zeros(3)
+        for sign, g in ((-1.0, c.geom[0]), (1.0, c.geom[1])):
+            mujoco.mj_jac(m, d, jp, jr, c.pos, int(m.geom_bodyid[g]))
+            v += sign * (jp @ d.qvel)
+            w += sign * (jr @ d.qvel)
+        return v, w
+
+    def state_map(self, sample: Sample, J: np.ndarray, steps) -> tuple[dict[str, float], float, float]:
+        """``({check: residual}, scale, bound)`` of the map's self-consistency at ``sample``."""
+        key = ("map", float(sample.t), np.asarray(sample.x, float).tobytes(),
+               np.asarray(sample.tau, float).tobytes())
+        hit = self.probe.cache.get(key)
+        if hit is None:
+            hit = self.probe.cache[key] = self._state_map(sample, J, steps)
+        return hit
+
+    def _state_map(self, sample: Sample, J: np.ndarray, steps):
+        probe, model = self.probe, self.probe.model
+        t, x, tau = sample
+        xdot = np.asarray(model.rhs(t, x, tau), float)
+        qvel = probe.qvel(t, x, tau)
+        p0 = probe.d.qpos.copy()
+        m = probe.m
+        v = np.empty(m.nv)
+
+        def rates(s):
+            ts, xs = probe.flow(t, x, tau, xdot, s)
+            probe.put(ts, xs, tau)
+            mujoco.mj_differentiatePos(m, v, 1.0, p0, probe.d.qpos)
+            return v.copy()
+        dq, bound, _ = stencil.best_step(rates, steps)
+        u = model.speeds_of(x)
+        q0 = probe.qvel(t, model.set_speeds(x, np.zeros_like(u)), tau)
+        scale = float(max(1.0, np.max(np.abs(qvel), initial=0.0)))
+        return ({"qvel is the rate of qpos": float(np.max(np.abs(dq - qvel), initial=0.0)),
+                 "qvel affine in the speeds": float(np.max(np.abs(qvel - J @ u - q0), initial=0.0))},
+                scale, float(np.max(bound, initial=0.0)))
+
+
+def _family(geom: str) -> str:
+    """A geom name without a trailing index (``front_edge_12`` -> ``front_edge``): one row per
+    family of capsules rather than one per capsule."""
+    head, sep, tail = geom.rpartition("_")
+    return head if sep and tail.isdigit() else geom
+
+
+#: the state map's self-consistency, relative to the largest speed (at least 1 m/s or rad/s)
+MAP_TOLERANCE = (1e-10, "the eighth-order difference of qpos along the flow is exact to about "
+                        "1e-13 of the speeds (its bound is stated); a map whose qvel is not the "
+                        "rate of its qpos (a free joint's angular velocity in the world frame, a "
+                        "flipped sign) is off by order 1")
+
+
+def kinematic_records(system: str, model, twin, states: list[KinematicState], wall_s: float):
+    """The two kinematics records of one (model, twin): MuJoCo's constraints, the state map."""
+    from .records import EquationRecord, EquationTerm
+
+    tol = twin.kinematic_tolerance
+    names = sorted({k for s in states for k in s.constraints})
+    terms = []
+    for name in names:
+        pairs = [s.constraints[name] for s in states if name in s.constraints]
+        v = max(max(0.0, vel - allow) for vel, allow in pairs)
+        raw, allow = max(p[0] for p in pairs), max(p[1] for p in pairs)
+        depth = (f"; {raw:.3g} before the contact depth's allowance (up to {allow:.3g})"
+                 if allow > 0.0 else "")
+        flagged = v > tol.limit
+        text = (f"the model's velocities violate MuJoCo's {name}: up to {v:.3g} m/s (rad/s for "
+                f"a rotation row){depth}" if flagged else f"{name} holds ({v:.1e} m/s or rad/s{depth})")
+        terms.append(EquationTerm("kinematics", name, v, v, None, flagged, text))
+    worst = max((t.value for t in terms), default=0.0)
+    flagged = [t.text for t in terms if t.flagged]
+    text = "; ".join(flagged) if flagged else (
+        f"every constraint holds at the model's velocities (largest {worst:.1e} m/s or rad/s)"
+        if terms else "no equality or contact of the twin is near the model's configuration")
+    constraints = EquationRecord(system, model.label, twin.twin, "constraints", "kinematics",
+                                 "m/s or rad/s", worst, 1.0, worst, worst, float(tol.limit),
+                                 "largest constraint velocity [m/s or rad/s]", 0.0,
+                                 worst <= tol.limit, False, text, tuple(terms), tol.reason, wall_s)
+    limit, reason = MAP_TOLERANCE
+    mterms = []
+    mapped = [s for s in states if s.map_residuals]
+    for name in mapped[0].map_residuals:
+        rel = max(s.map_residuals[name] / s.map_scale for s in mapped)
+        v = max(s.map_residuals[name] for s in mapped)
+        flagged = rel > limit
+        text = (f"the state map fails: {name} is off by up to {v:.3g} m/s or rad/s" if flagged
+                else f"{name} ({rel:.1e} of the speeds)")
+        mterms.append(EquationTerm("kinematics", name, v, rel, None, flagged, text))
+    rel = max(t.relative for t in mterms)
+    bound = max(s.map_bound / s.map_scale for s in mapped)
+    text = "; ".join(t.text for t in mterms if t.flagged) or (
+        f"the state map is consistent ({rel:.1e} of the speeds)")
+    mapping = EquationRecord(system, model.label, twin.twin, "state map", "kinematics",
+                             "m/s or rad/s", max(t.value for t in mterms), 1.0, rel, rel, limit,
+                             "largest map residual relative to the speeds", bound,
+                             rel <= limit and bound <= limit / 10.0, False, text, tuple(mterms),
+                             reason, wall_s)
+    return [constraints, mapping]

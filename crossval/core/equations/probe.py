@@ -1,0 +1,216 @@
+"""MuJoCo's equations of motion at an analytic model's state, through the model's state map.
+
+At a state ``(t, x, tau)`` of the model, the map puts MuJoCo at ``qpos(q, t)``, ``qvel = J u +
+j0`` and the inputs' ``ctrl``.  MuJoCo then gives its joint-space inertia ``M``
+(``mj_fullM``), the bias forces ``qfrc_bias`` (Coriolis, centrifugal, gravity),
+``qfrc_passive`` (damping, springs) and ``qfrc_actuator``.  The model's accelerations
+``u'`` give MuJoCo's along the admissible motions, ``qacc = J u' + a0`` with ``a0`` the
+time derivative of ``qvel`` along the flow at held speeds (``J' u`` plus the rheonomic
+terms), and the residual of the model's equations is
+
+    r = J^T (M qacc + qfrc_bias - qfrc_passive - qfrc_actuator).
+
+Ideal constraint and contact forces do no work on admissible motions (``J^T J_c^T = 0``), so
+they are absent: contact softness, the solver and the timestep do not enter.
+
+The dynamics quantities are computed by MuJoCo's own pipeline stages without collision
+(kinematics, com, tendons, ``mj_makeM``, transmission, ``mj_fwdVelocity``,
+``mj_fwdActuation``): collision and constraints do not change them.  The kinematic check
+(:mod:`.kinematics`) runs the whole ``mj_forward`` on its own data.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ..mjcf import load_model
+from . import stencil
+from .spec import EquationModel, Sample, TwinMap
+
+
+@dataclass
+class Forces:
+    """MuJoCo's terms at one state, in joint space (nv,), and the inertia (nv, nv)."""
+
+    M: np.ndarray
+    bias: np.ndarray
+    passive: np.ndarray
+    actuator: np.ndarray
+
+
+@dataclass
+class Batch:
+    """MuJoCo's side at many states, stacked (first axis: the state).
+
+    ``udot`` (N, n) the model's speed rates; ``J`` (N, nv, n); ``a0``, ``a0_bound`` (N, nv)
+    the velocity-product term along the flow and its difference bound; ``M`` (N, nv, nv);
+    ``bias``, ``passive``, ``actuator`` (N, nv); ``steps`` (N,) the flow steps used.
+    """
+
+    samples: list[Sample]
+    udot: np.ndarray
+    J: np.ndarray
+    a0: np.ndarray
+    a0_bound: np.ndarray
+    M: np.ndarray
+    bias: np.ndarray
+    passive: np.ndarray
+    actuator: np.ndarray
+    steps: np.ndarray
+
+    def terms(self) -> dict[str, np.ndarray]:
+        """The projected terms (N, n), signed so that ``r = sum of them``:
+        ``r = J^T (M (J u' + a0) + bias - passive - actuator)``."""
+        J = self.J
+        Ju = np.einsum("kvn,kn->kv", J, self.udot)
+        return {"inertia": np.einsum("kvn,kvw,kw->kn", J, self.M, Ju),
+                "drift": np.einsum("kvn,kvw,kw->kn", J, self.M, self.a0),
+                "bias": np.einsum("kvn,kv->kn", J, self.bias),
+                "passive": -np.einsum("kvn,kv->kn", J, self.passive),
+                "actuator": -np.einsum("kvn,kv->kn", J, self.actuator)}
+
+    def reduced_inertia(self) -> np.ndarray:
+        """``J^T M J`` (N, n, n)."""
+        return np.einsum("kvn,kvw,kwm->knm", self.J, self.M, self.J)
+
+    def scale(self) -> np.ndarray:
+        """Per state and equation, the scale its residual is judged against (N, n).
+
+        The largest of the equation's terms, counted component by component (``|J|^T |v|``
+        for v in M qacc, bias, passive, actuator: the sizes rounding acts on), floored by
+        the other equations' scales carried into its units through the reduced inertia
+        (:func:`inertia_floor`): an equation whose own terms all vanish (the free spin of a
+        ball) is judged against the motion it is part of, not against rounding noise.
+        """
+        A = np.abs(self.J)
+        qacc = np.einsum("kvn,kn->kv", self.J, self.udot) + self.a0
+        vs = [np.einsum("kvw,kw->kv", self.M, qacc), self.bias, self.passive, self.actuator]
+        own = np.max(np.stack([np.einsum("kvn,kv->kn", A, np.abs(v)) for v in vs]), axis=0)
+        return inertia_floor(own, self.reduced_inertia())
+
+    def bound(self) -> np.ndarray:
+        """The difference step's error bound on ``r`` (N, n)."""
+        return np.einsum("kvn,kvw,kw->kn", np.abs(self.J), np.abs(self.M), self.a0_bound)
+
+
+def inertia_floor(scale: np.ndarray, M_reduced: np.ndarray, power: float = 0.5) -> np.ndarray:
+    """``max(s_i, sqrt(M_ii) max_j s_j / sqrt(M_jj))`` per state (force units; ``power=-0.5``
+    gives the same for accelerations, ``s_i sqrt(M_ii)`` being comparable across equations).
+
+    ``r_i / sqrt(M_ii)`` has the same unit for every equation (kg^1/2 m s^-2), so this is the
+    largest term of the whole state expressed in equation i's unit.
+    """
+    d = np.sqrt(np.abs(np.diagonal(M_reduced, axis1=1, axis2=2)))
+    d = np.where(d > 0.0, d, 1.0) ** (2.0 * power)
+    return np.maximum(scale, d * np.max(scale / d, axis=1, keepdims=True))
+
+
+class TwinProbe:
+    """One analytic model and one twin: MuJoCo's projected equations at the model's states."""
+
+    def __init__(self, model: EquationModel, twin: TwinMap, cache: dict | None = None):
+        self.model, self.twin = model, twin
+        self.m = load_model(twin.path)
+        self.d = mujoco.MjData(self.m)
+        self._M = np.zeros((self.m.nv, self.m.nv))
+        #: MuJoCo's terms by state, shared by the models that use this same map (a model and its
+        #: deliberately wrong variant in the same coordinates): one evaluation serves both
+        self.cache = {} if cache is None else cache
+
+    # -- the map -------------------------------------------------------------------------
+    def put(self, t: float, x: np.ndarray, tau: np.ndarray) -> None:
+        m, d = self.m, self.d
+        mujoco.mj_resetData(m, d)
+        d.time = t
+        self.twin.put(m, d, t, np.asarray(x, float), np.asarray(tau, float))
+
+    def qvel(self, t, x, tau) -> np.ndarray:
+        self.put(t, x, tau)
+        return self.d.qvel.copy()
+
+    def jacobian(self, t, x, tau) -> np.ndarray:
+        """``J = d qvel / d u`` (nv, n_speeds): the system's closed form, else central
+        differences of the map in each speed (exact to rounding for an affine map; the map's
+        affinity is checked by :mod:`.kinematics`)."""
+        if self.twin.jacobian is not None:
+            return np.asarray(self.twin.jacobian(t, x, tau), float)
+        model = self.model
+        u = model.speeds_of(x)
+        J = np.empty((self.m.nv, len(u)))
+        for j in range(len(u)):
+            h = max(1.0, abs(u[j]))
+            up, um = u.copy(), u.copy()
+            up[j] += h
+            um[j] -= h
+            J[:, j] = (self.qvel(t, model.set_speeds(x, up), tau)
+                       - self.qvel(t, model.set_speeds(x, um), tau)) / (2.0 * h)
+        return J
+
+    def flow(self, t, x, tau, xdot, s) -> tuple[float, np.ndarray]:
+        """Time and state after ``s`` seconds along the flow at held speeds (first order in
+        the coordinates: enough for a first derivative)."""
+        model = self.model
+        return t + s, model.set_speeds(np.asarray(x, float) + s * np.asarray(xdot, float),
+                                       model.speeds_of(x))
+
+    def drift(self, t, x, tau, xdot, steps) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(a0, bound, step)``: ``d qvel/dt`` along the flow at held speeds and inputs."""
+        if self.twin.drift is not None:
+            a0 = np.asarray(self.twin.drift(t, x, tau, xdot), float)
+            return a0, np.zeros_like(a0), 0.0
+
+        def qvel_at(s):
+            ts, xs = self.flow(t, x, tau, xdot, s)
+            return self.qvel(ts, xs, tau)
+        return stencil.best_step(qvel_at, steps)
+
+    # -- MuJoCo's terms ---------------------------------------------------------------------
+    def forces(self, t, x, tau) -> Forces:
+        """MuJoCo's inertia and forces at the mapped state (no collision, no constraints)."""
+        m, d = self.m, self.d
+        key = ("forces", float(t), np.asarray(x, float).tobytes(), np.asarray(tau, float).tobytes())
+        hit = self.cache.get(key)
+        if hit is not None:
+            return hit
+        self.put(t, x, tau)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_tendon(m, d)
+        mujoco.mj_makeM(m, d)
+        mujoco.mj_transmission(m, d)
+        mujoco.mj_fwdVelocity(m, d)
+        mujoco.mj_fwdActuation(m, d)
+        mujoco.mj_fullM(m, d, self._M)
+        if np.any(d.xfrc_applied):
+            raise ValueError(f"{self.twin.path}: the state map set xfrc_applied; put applied "
+                             "forces into the model's equations, not into the map")
+        out = Forces(self._M.copy(), d.qfrc_bias.copy(), d.qfrc_passive + d.qfrc_applied,
+                     d.qfrc_actuator.copy())
+        self.cache[key] = out
+        return out
+
+    def batch(self, samples: list[Sample], steps: list | None = None) -> Batch:
+        """MuJoCo's side at every sample; ``steps[k]``: the flow step candidates of sample ``k``
+        (default: chosen from the sample's own rates)."""
+        model, nv = self.model, self.m.nv
+        N, n = len(samples), len(model.speed_index)
+        idx = list(model.speed_index)
+        out = Batch(list(samples), np.empty((N, n)), np.empty((N, nv, n)), np.empty((N, nv)),
+                    np.zeros((N, nv)), np.empty((N, nv, nv)), np.empty((N, nv)),
+                    np.empty((N, nv)), np.empty((N, nv)), np.zeros(N))
+        analytic = self.twin.drift is not None
+        for k, (t, x, tau) in enumerate(samples):
+            xdot = np.asarray(model.rhs(t, x, tau), float)
+            out.udot[k] = xdot[idx]
+            out.J[k] = self.jacobian(t, x, tau)
+            if analytic:
+                out.a0[k] = self.twin.drift(t, x, tau, xdot)
+            else:
+                st = steps[k] if steps is not None and steps[k] is not None else \
+                    stencil.flow_steps(float(np.max(np.abs(xdot), initial=0.0)))
+                out.a0[k], out.a0_bound[k], out.steps[k] = self.drift(t, x, tau, xdot, st)
+            f = self.forces(t, x, tau)
+            out.M[k], out.bias[k], out.passive[k], out.actuator[k] = f.M, f.bias, f.passive, f.actuator
+        return out

@@ -1,0 +1,185 @@
+"""The butterfly's models for the equation-level check (:mod:`crossval.core.equations`).
+
+``model1``                the reduced Lagrangian, x = [theta, beta, theta', beta'] (rolling on
+                          the centre path: ball spin theta' + s_p'(beta) beta' / rho)
+``model1:outline-rule``   the same with the other public variant's rolling term
+                          (spin theta' + |c'(beta)| beta' / rho): deliberately wrong
+``model2``                the thesis's excess coordinates, x = [theta, x_b, z_b, phi_b, beta,
+                          rates]; independent speeds (theta', beta'), the others from G q' = 0
+
+Each model's state map puts the ball where the model says it is, spinning as the model says
+(its own rolling rule), on the exact outline; MuJoCo's plates are the capsule chains of the
+MJCF.  The velocity-product term of the map along the flow is taken by differences.  The
+outline-rule model's dynamics are those of its own (wrong) constraint, projected
+consistently: its defect is kinematic, the contact slip MuJoCo's contact rows see, which the
+check must name (and nothing in the dynamics).
+"""
+from __future__ import annotations
+
+from functools import partial
+
+import numpy as np
+
+from analytic.butterfly import excess, generated, reduced
+from crossval.core.equations import (EquationModel, EquationSpec, ExpectedDefect, ExpectedTerm,
+                                     Sample, TwinMap, evenly)
+from crossval.core.mjcf import load_model
+from crossval.core.records import Tolerance
+
+from .scenarios import CHANNEL
+from .twin import Twin
+
+#: the random states' box: both angles over a full turn, rates [rad/s], motor torque [N m]
+RATE, TORQUE = 5.0, 0.05
+BOX = ("the frame angle and the contact point anywhere on the outline (both over a full turn: "
+       "the rolling equations hold on the whole outline), frame and contact-point rates within "
+       "+-5 rad/s and motor torques within +-0.05 N m (the rolling scenarios stay within 3 rad/s "
+       "and 0.02 N m)")
+#: MuJoCo's plates are capsule chains: a ball on the exact outline is off touching them by the
+#: chord ripple (up to 6.2e-7 m, measured in notes/butterfly.md), its neighbours' capsules by
+#: more than 1.5e-6 m
+CONTACT_DISTANCE = 1e-6
+KINEMATIC = Tolerance(1e-12, "rounding, once the capsule chain's facets are allowed for: "
+                             "MuJoCo's contact point is off the ideal one by the depth and by up "
+                             "to the facet offset (the contact rows' allowance)")
+
+
+def facet_offset(model, params) -> float:
+    """[m] The largest distance along the edge between MuJoCo's contact point on a capsule chain
+    and the exact outline's: rho' times half the largest turn between neighbouring capsules."""
+    from .mjcf_geometry import capsule_axes
+    A, B, _ = capsule_axes(model, params)
+    d = B - A
+    a = np.arctan2(d[:, 1], d[:, 0])
+    turn = np.abs(np.angle(np.exp(1j * (np.roll(a, -1) - a))))
+    return float(params.vertex_arc_radius * np.sin(turn.max() / 2.0))
+
+
+def _draw(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    theta, beta = rng.uniform(-np.pi, np.pi, 2)
+    rates = rng.uniform(-RATE, RATE, 2)
+    return np.array([theta, beta, *rates]), rng.uniform(-TORQUE, TORQUE, 1)
+
+
+def _reduced_draw(rng):
+    x, tau = _draw(rng)
+    return Sample(0.0, x, tau)
+
+
+def _excess_draw(params, rng):
+    x, tau = _draw(rng)
+    return Sample(0.0, excess.consistent_state(params, *x), tau)
+
+
+def _along(to_state, ref, n: int) -> list[Sample]:
+    """``n`` states of the reference run (model 1), each with the torque held from it."""
+    X, U = ref["state"], ref.inputs[CHANNEL]
+    return [Sample(float(ref.time[i]), to_state(X[i]), np.array([U[min(i, len(U) - 1)]]))
+            for i in evenly(len(X), n)]
+
+
+def _rhs(rhs, p, n, t, x, tau):
+    out = np.empty(n)
+    rhs(float(t), np.ascontiguousarray(x, float), np.ascontiguousarray(tau, float), p, out)
+    return out
+
+
+def _reduced_mass(mh, pv, t, x, tau):
+    m00, m01, m11, _, _ = mh(x[0], x[1], x[2], x[3], *pv)
+    return np.array([[m00, m01], [m01, m11]])
+
+
+def _spin_rate(params, variant: str, beta):
+    """The model's rolling rule: ball spin per unit beta' (its own term, rad per rad)."""
+    o = params.outline
+    speed = o.centre_path_speed(beta) if variant == "centre" else o.outline_speed(beta)
+    return float(speed) / params.rho
+
+
+def _spin_angle(params, variant: str, beta):
+    o = params.outline
+    arc = o.centre_path_arc_length(beta) if variant == "centre" else o.outline_arc_length(beta)
+    return float(arc) / params.rho
+
+
+def _put_reduced(twin: Twin, params, variant, model, data, t, x, tau) -> None:
+    """The ball on the exact centre path at (theta, beta), spinning by the model's rule."""
+    theta, beta, thd, bed = x
+    o = params.outline
+    qa, va = model.jnt_qposadr[twin.hinge], model.jnt_dofadr[twin.hinge]
+    qb, vb = model.jnt_qposadr[twin.free], model.jnt_dofadr[twin.free]
+    c, s = np.cos(theta), np.sin(theta)
+    R = np.array([[c, s], [-s, c]])
+    P = R @ o.centre_path(beta)
+    v = o.centre_path_speed(beta) * bed * (R @ o.unit_tangent(beta)) + thd * np.array([P[1], -P[0]])
+    phi = theta + _spin_angle(params, variant, beta)
+    data.qpos[qa], data.qvel[va] = theta, thd
+    data.qpos[qb:qb + 7] = (P[0], 0.0, P[1], np.cos(phi / 2), 0.0, np.sin(phi / 2), 0.0)
+    data.qvel[vb:vb + 6] = (v[0], 0.0, v[1], 0.0, thd + _spin_rate(params, variant, beta) * bed, 0.0)
+    data.ctrl[twin.actuator] = tau[0] / twin.gear
+
+
+def _put_excess(twin: Twin, model, data, t, x, tau) -> None:
+    """Model 2's coordinates as they are: frame angle, ball centre, ball angle."""
+    qa, va = model.jnt_qposadr[twin.hinge], model.jnt_dofadr[twin.hinge]
+    qb, vb = model.jnt_qposadr[twin.free], model.jnt_dofadr[twin.free]
+    phi = x[3]
+    data.qpos[qa], data.qvel[va] = x[0], x[5]
+    data.qpos[qb:qb + 7] = (x[1], 0.0, x[2], np.cos(phi / 2), 0.0, np.sin(phi / 2), 0.0)
+    data.qvel[vb:vb + 6] = (x[6], 0.0, x[7], 0.0, x[8], 0.0)
+    data.ctrl[twin.actuator] = tau[0] / twin.gear
+
+
+def _excess_rates(params, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Model 2's state with (theta', beta') = u and the other rates from G q' = 0."""
+    return excess.consistent_state(params, x[0], x[4], u[0], u[1], phi0=x[3])
+
+
+def _excess_mass(params, t, x, tau):
+    """N^T diag(J_f, m, m, J_b, 0) N, N = d q' / d (theta', beta') on the constraints."""
+    fG, _, _ = excess.compiled()
+    G = np.array(fG(*x, *params.vector())).reshape(3, 5)
+    N = np.zeros((5, 2))
+    N[0, 0] = N[4, 1] = 1.0
+    N[1:4] = np.linalg.solve(G[:, 1:4], -G[:, [0, 4]])
+    M = np.diag([params.frame_inertia, params.ball_mass, params.ball_mass, params.ball_inertia, 0.0])
+    return N.T @ M @ N
+
+
+def _twin(path, put, offset: float) -> TwinMap:
+    return TwinMap("mujoco", path, put, kinematic_tolerance=KINEMATIC,
+                   contact_distance=CONTACT_DISTANCE, contact_offset=offset)
+
+
+def spec(params, paths, references) -> EquationSpec:
+    """Models 1, 1 with the outline rule, and 2, against the first twin."""
+    path = paths[0]
+    twin = Twin(load_model(path), params, path)
+    offset = facet_offset(twin.model, params)
+    mh, _ = reduced.compiled("centre")
+    mh_o, _ = reduced.compiled("outline")
+    pv = params.vector()
+    speeds, units = ("theta", "beta"), ("rad/s", "rad/s")
+    notes = {"theta": "frame angle", "beta": "outline angle of the contact point"}
+    models = []
+    for variant, label, m in (("centre", "model1", mh), ("outline", "model1:outline-rule", mh_o)):
+        expected = None if variant == "centre" else ExpectedDefect(
+            (ExpectedTerm("constraints", "kinematics", "*"),),
+            "the model's rolling term is the outline's arc length |c'| instead of the centre "
+            "path's s_p' = |c'| + rho gamma' (the other public variant): its ball spins at a "
+            "rate MuJoCo's contacts do not allow")
+        models.append(EquationModel(
+            label, speeds, units, (2, 3), (CHANNEL,),
+            partial(_rhs, generated.compiled_rhs(f"model1_{variant}"), reduced.parameter_vector(params), 4),
+            (_twin(path, partial(_put_reduced, twin, params, variant), offset),), _reduced_draw,
+            partial(_along, np.asarray), mass_matrix=partial(_reduced_mass, m, pv),
+            expected=expected, description=f"model 1, {variant} rolling rule",
+            equation_notes=notes))
+    models.append(EquationModel(
+        "model2", speeds, units, (5, 9), (CHANNEL,),
+        partial(_rhs, excess.compiled_rhs(), excess.parameter_vector(params), 10),
+        (_twin(path, partial(_put_excess, twin), offset),), partial(_excess_draw, params),
+        partial(_along, lambda s: excess.consistent_state(params, *s)),
+        mass_matrix=partial(_excess_mass, params), with_speeds=partial(_excess_rates, params),
+        description="model 2, excess coordinates with multipliers", equation_notes=notes))
+    return EquationSpec(tuple(models), BOX, "model1")

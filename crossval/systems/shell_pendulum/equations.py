@@ -1,0 +1,126 @@
+"""The shell pendulum's formulations for the equation-level check (:mod:`crossval.core.equations`).
+
+Every formulation A-F (state ``[q1, q2, q1', q2']`` in its own coordinates, compiled
+right-hand side, generated mass matrix) and its excess-reaction-torque variant, against both
+twins.  The state map is the twins' own (:meth:`.twin.ShellPendulumSim.write_state`) after
+``[theta_b, theta_p] = S q``; it is linear in the rates with constant coefficients, so its
+Jacobian is exact (the map at unit rates) and ``d qvel/dt`` at held rates is zero.
+
+The excess variant adds the reaction torque ``-tau`` on the shell a second time: its input
+term in the equation of coordinate ``q_i`` is ``-S[0, i] tau`` too many, which the check must
+name (coefficient ``-S[0, i]``: -1 in the ball's equation of formulation C, 0 in the other).
+"""
+from __future__ import annotations
+
+from functools import partial
+
+import mujoco
+import numpy as np
+
+from analytic.shell_pendulum.compiled import compiled_rhs, parameter_vector
+from analytic.shell_pendulum.formulations import FORMULATIONS
+from analytic.shell_pendulum.inertia import mass_matrix
+from analytic.shell_pendulum.numeric import numeric_model
+from crossval.core.equations import (EquationModel, EquationSpec, ExpectedDefect, ExpectedTerm,
+                                     Sample, TwinMap, evenly)
+from crossval.core.mjcf import load_model
+
+from .scenarios import INPUT
+from .sides import REFERENCE
+from .twin import ShellPendulumSim
+
+SPEEDS = ("theta_1", "theta_2")
+#: the random states' box: absolute angles, rates [rad/s], motor torque [N m]
+ANGLE, RATE, TORQUE = np.pi, 10.0, 5.0
+BOX = ("every configuration (both absolute angles over [-pi, pi]: the equations hold at any "
+       "angle, the premise of a hanging pendulum concerns runs, not equations), absolute rates "
+       "within +-10 rad/s and motor torques within +-5 N m (the scenarios stay within 6 rad/s "
+       "and 2 N m)")
+
+
+def _draw(S_inv: np.ndarray, rng: np.random.Generator) -> Sample:
+    """A state in the physical box, in the coordinates of the formulation with ``S^-1``."""
+    theta = rng.uniform(-ANGLE, ANGLE, 2)
+    rate = rng.uniform(-RATE, RATE, 2)
+    tau = rng.uniform(-TORQUE, TORQUE, 1)
+    return Sample(0.0, np.concatenate([S_inv @ theta, S_inv @ rate]), tau)
+
+
+def _along(conv: np.ndarray, ref, n: int) -> list[Sample]:
+    """``n`` states of the reference run (formulation C) in another formulation's coordinates,
+    each with the torque held from that instant (the last one's: the last period's)."""
+    states = ref["states"]
+    torque = ref.inputs[INPUT]
+    out = []
+    for i in evenly(len(states), n):
+        s = states[i]
+        u = torque[min(i, len(torque) - 1)] if len(torque) else 0.0
+        out.append(Sample(float(ref.time[i]), np.concatenate([conv @ s[:2], conv @ s[2:]]),
+                          np.array([u])))
+    return out
+
+
+def _rhs(rhs, p, t, x, tau):
+    out = np.empty(4)
+    rhs(float(t), np.ascontiguousarray(x, float), np.ascontiguousarray(tau, float), p, out)
+    return out
+
+
+def _mass(name, p, t, x, tau):
+    return mass_matrix(name, x[0], x[1], p)
+
+
+def _put(sim: ShellPendulumSim, S: np.ndarray, model, data, t, x, tau) -> None:
+    sim.write_state(data, S @ x[:2], S @ x[2:])
+    data.ctrl[sim.layout.motor] = tau[0] / sim.layout.motor_gain
+
+
+def _twin_maps(form, paths) -> tuple[TwinMap, ...]:
+    out = []
+    S = form.S
+    for path in paths:
+        sim = ShellPendulumSim(load_model(path), path)
+        data = mujoco.MjData(sim.model)
+        cols = []
+        for e in np.eye(2):              # the map at unit absolute rates: its exact Jacobian
+            mujoco.mj_resetData(sim.model, data)
+            sim.write_state(data, (0.0, 0.0), tuple(e))
+            cols.append(data.qvel.copy())
+        J = np.column_stack(cols) @ S
+        zero = np.zeros(sim.model.nv)
+        out.append(TwinMap(f"mujoco_{sim.layout.kind}", path, partial(_put, sim, S),
+                           jacobian=lambda t, x, tau, J=J: J,
+                           drift=lambda t, x, tau, xdot, z=zero: z))
+    return tuple(out)
+
+
+def _model(params, paths, name: str, excess: bool, maps) -> EquationModel:
+    form = FORMULATIONS[name]
+    numeric = numeric_model(name, params, excess)
+    p = parameter_vector(numeric)
+    conv = form.S_inv @ FORMULATIONS["C"].S
+    expected = None
+    if excess:
+        coef = -form.S[0]
+        expected = ExpectedDefect(
+            tuple(ExpectedTerm(SPEEDS[i], "input", INPUT, float(coef[i])) for i in range(2)
+                  if coef[i] != 0.0),
+            "the model adds the motor's reaction torque -tau on the shell a second time "
+            "(the paper's excess-reaction-torque error)")
+    return EquationModel(
+        numeric.label, SPEEDS, ("rad/s", "rad/s"), (2, 3), (INPUT,),
+        partial(_rhs, compiled_rhs(name), p), maps,
+        partial(_draw, form.S_inv), partial(_along, conv),
+        mass_matrix=partial(_mass, name, params.as_tuple()),
+        expected=expected,
+        description=f"formulation {name}" + (" with the excess reaction torque" if excess else ""),
+        equation_notes={"theta_1": form.q1, "theta_2": form.q2})
+
+
+def spec(params, paths) -> EquationSpec:
+    """Formulations A-F and their excess variants against every given twin."""
+    # a formulation and its excess variant share one map (and so MuJoCo's evaluations)
+    maps = {name: _twin_maps(FORMULATIONS[name], paths) for name in FORMULATIONS}
+    models = [_model(params, paths, name, False, maps[name]) for name in FORMULATIONS]
+    models += [_model(params, paths, name, True, maps[name]) for name in FORMULATIONS]
+    return EquationSpec(tuple(models), BOX, REFERENCE)
