@@ -214,6 +214,8 @@ class ModelSystem(System):
                       note="slope of log(error) vs log(dt); informational")
                 for integ, order in orders.items()]
 
+    equations_reference = "analytic"
+
     def equations(self, params, mjcfs, references):
         from .api_equations import spec
         return spec(self, params, mjcfs, references)

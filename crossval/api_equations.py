@@ -101,4 +101,4 @@ def spec(system, params, mjcfs, refs) -> EquationSpec | None:
                        names, lambda t, x, tau: model.rhs(t, x, tau, p), tuple(twins), box.draw,
                        partial(_along, names), mass_matrix=mass,
                        description=f"{system.name}'s analytic model")
-    return EquationSpec((em,), BOX, "analytic")
+    return EquationSpec((em,), BOX)

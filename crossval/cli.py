@@ -1,4 +1,5 @@
-"""Command line: ``crossval report``, ``run``, ``sweep``, ``animate``, ``models`` and ``cache``.
+"""Command line: ``crossval report``, ``run``, ``equations``, ``sweep``, ``animate``, ``models``
+and ``cache``.
 
 Exit status: 0 all judged cases pass, 1 some case fails its tolerance,
 2 bad input (unknown system or scenario, unusable MJCF, simulation error),
@@ -120,6 +121,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "cache":
             from . import cache_command
             return cache_command.run(args)
+        if args.command == "equations":
+            return _equations(args, progress)
         return _run(args, progress)
     except OutsideAnalyticModel as exc:
         progress.close()
@@ -191,6 +194,33 @@ def _run(args, progress) -> int:
         print(f"crossval: outside the analytic model: {r.scenario}: {r.candidate} "
               f"{r.metric} = {r.value:.3e} (premise: {r.note})", file=sys.stderr)
     return _status(records)
+
+
+def _equations(args, progress) -> int:
+    from .core.equations import check_equations
+    from .core.equations.render import closing, table
+    from .core.harness import load
+
+    if args.states < 1 or args.along < 0:
+        raise UsageError("--states must be at least 1 and --along at least 0")
+    system = get_system(args.system)
+    jobs = _jobs(args)
+    if args.json:
+        from .core.atomic import check_writable_file
+        check_writable_file(args.json)
+    paths, params = load(system, args.model)
+    report = check_equations(system, params, paths, states=args.states, along=args.along,
+                             seed=args.seed, jobs=jobs, progress=progress)
+    progress.close()
+    if report is None:
+        raise UsageError(f"system {system.name} has no equation-level check (its analytic "
+                         "model gives no equations of motion with a state map into MuJoCo)")
+    print(table(report, quiet=args.quiet))
+    print(closing(report))
+    if args.json:
+        from .core.atomic import atomic_write_text
+        atomic_write_text(args.json, json.dumps(report.to_json(), indent=1))
+    return 0 if report.passed else 1
 
 
 def _report(args, progress) -> int:

@@ -21,6 +21,7 @@ examples:
   crossval report --out report --system shell_pendulum
   crossval run shell_pendulum --scenario open_loop --model my_variant.xml --json cases.json
   crossval run shell_pendulum --scenario open_loop --input my_torque.csv
+  crossval equations shell_pendulum                 which term of which model differs, if any
   crossval sweep shell_pendulum --set pendulum.mass=1:4:7 --out sweep_mass --jobs 2
   crossval sweep shell_pendulum --set shell.radius=0.2:0.3:3 --set pendulum.ipos[2]=-0.05:-0.1:3
   crossval cache --prune 30                         drop derivations no run used for 30 days
@@ -65,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="embed one short clip per system (the twin with its analytic ghost)")
     _shared(r, force=True)
     _run_parser(sub)
+    _equations_parser(sub)
     _sweep_parser(sub)
     _animate_parser(sub)
     sub.add_parser("models", help="list the bundled MJCF files (copy one to study a variant)",
@@ -94,6 +96,37 @@ def _run_parser(sub) -> None:
     q.add_argument("--jobs", type=int, default=None,
                    help="processes (default: all cores; the results are the same for any number)")
     _shared(q, outside=True)
+
+
+def _equations_parser(sub) -> None:
+    e = sub.add_parser(
+        "equations", help="check each analytic model's equations of motion against MuJoCo's, "
+                          "and name the term that differs",
+        description="At seeded states, put MuJoCo at each analytic model's state through the "
+                    "system's state map and compare the model's equations with MuJoCo's own "
+                    "(its inertia, bias, passive and actuator forces projected on the model's "
+                    "admissible motions: contact and constraint forces drop out). Each "
+                    "equation's residual is split into configuration, input, velocity and "
+                    "inertia terms; a term that differs is named in one sentence. Exit 0 when "
+                    "every correct model agrees (and every deliberately wrong one shipped with "
+                    "the system has its defect named), 1 otherwise.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+               "  crossval equations shell_pendulum\n"
+               "  crossval equations sphericle --states 200 --json sphericle_equations.json\n"
+               "  crossval --systems my_robot_system.py equations my_robot")
+    e.add_argument("system", choices=names())
+    e.add_argument("--model", type=Path, action="append", default=None, metavar="FILE",
+                   help="MJCF file (repeatable: files run together; default: the bundled ones)")
+    e.add_argument("--states", type=int, default=1000, metavar="N",
+                   help="random states per model (default 1000)")
+    e.add_argument("--along", type=int, default=50, metavar="N",
+                   help="states along each scenario's reference run (default 50; 0: none)")
+    e.add_argument("--seed", type=int, default=20261223, help="seed of the random states")
+    e.add_argument("--json", type=Path, default=None, metavar="FILE",
+                   help="write the records (the layout other tools read)")
+    e.add_argument("--jobs", type=int, default=None, help="processes (default: all cores)")
+    _shared(e, outside=True)
 
 
 def _sweep_parser(sub) -> None:

@@ -39,8 +39,14 @@ def system_section(result: RunResult, out_dir: Path, animations=(), jobs: int = 
     parts = system.figure_parts(result)
     figs = draw_parts(parts, out_dir, jobs) if parts else system.figures(result, out_dir)
     text = system.section(result)
+    headlines, equations = list(text.headlines), ""
+    if result.equations is not None:
+        from .core.equations.render import headline, markdown
+        equations = markdown(result.equations)
+        headlines.append(headline(result.equations))
     return Section(system.name, system.title, anchor(system.name), text.prose, result.records,
-                   result.checks.errata, text.headlines, figs, list(animations), result.wall_s)
+                   result.checks.errata, headlines, figs, list(animations), result.wall_s,
+                   equations)
 
 
 def _clip(system, result, out_dir: Path, log) -> list[str]:
@@ -105,7 +111,7 @@ def build(names, out_dir: Path, *, jobs: int, variants: bool, progress=None, log
 
     start = time.perf_counter()
     systems = [get_system(name) for name in names]
-    plans = [plan(s, checks=True, studies=True) for s in systems]
+    plans = [plan(s, checks=True, studies=True, equations=True) for s in systems]
     planned = variant_plans() if variants else []
     plans += [e for _, e in planned if not isinstance(e, Outside)]
     sections: dict[int, Section] = {}

@@ -133,6 +133,19 @@ class Outline:
         d, d1, d2 = self.delta(beta), self.ddelta(beta), self.d2delta(beta)
         return (d * d + 2.0 * d1 * d1 - d * d2) / (d * d + d1 * d1)
 
+    def dnormal_angle_rate(self, beta):
+        """d^2 gamma / d beta^2, 1/rad (the derivative of :meth:`dnormal_angle`)."""
+        d, d1, d2 = self.delta(beta), self.ddelta(beta), self.d2delta(beta)
+        d3 = -8.0 * self.b * np.sin(2.0 * beta)
+        num, den = d * d + 2.0 * d1 * d1 - d * d2, d * d + d1 * d1
+        dnum, dden = 2.0 * d * d1 + 3.0 * d1 * d2 - d * d3, 2.0 * d * d1 + 2.0 * d1 * d2
+        return (dnum * den - num * dden) / (den * den)
+
+    def outline_speed_rate(self, beta):
+        """d|c'|/d beta, m/rad (the derivative of :meth:`outline_speed`)."""
+        d, d1, d2 = self.delta(beta), self.ddelta(beta), self.d2delta(beta)
+        return (d * d1 + d1 * d2) / np.hypot(d, d1)
+
     def curvature(self, beta):
         """Signed curvature of the outline, 1/m (positive where convex)."""
         return self.dnormal_angle(beta) / self.outline_speed(beta)
@@ -157,6 +170,11 @@ class Outline:
         """s_p'(beta) = |c'| + rho gamma', m/rad."""
         off = self.rho if offset is None else offset
         return self.outline_speed(beta) + off * self.dnormal_angle(beta)
+
+    def centre_path_speed_rate(self, beta, offset=None):
+        """d s_p'/d beta = d|c'|/d beta + rho gamma'', m/rad."""
+        off = self.rho if offset is None else offset
+        return self.outline_speed_rate(beta) + off * self.dnormal_angle_rate(beta)
 
     def outline_arc_length(self, beta):
         """Outline arc length s_c from beta = 0 to beta (signed), m."""

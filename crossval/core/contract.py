@@ -288,3 +288,6 @@ class System(ABC):
 
     #: the scenario shown by ``crossval report --animations``
     animated_scenario: str | None = None
+    #: the side whose trajectories give the equation-level check its states along each
+    #: scenario (:meth:`equations`); in a report the check reuses those runs
+    equations_reference: str | None = None

@@ -45,6 +45,8 @@ class RunResult:
     checks: Checks = field(default_factory=Checks)
     studies: dict[str, Any] = field(default_factory=dict)
     study_records: list[CaseRecord] = field(default_factory=list)
+    #: the equation-level check (:mod:`crossval.core.equations`), when the plan asked for it
+    equations: Any = None
     #: seconds: the elapsed time of :func:`run`; from :func:`run_many`, where runs share
     #: one pool, the sum of this run's own simulations' and checks' times
     wall_s: float = 0.0
@@ -52,8 +54,10 @@ class RunResult:
 
     @property
     def records(self) -> list[CaseRecord]:
-        """Checks first, then every scenario's records, then the studies'."""
+        """Checks first, then the equation-level check's, every scenario's records, the studies'."""
         out = list(self.checks.records)
+        if self.equations is not None:
+            out += self.equations.cases()
         for res in self.scenarios.values():
             out += res.records
         return out + list(self.study_records)
@@ -128,6 +132,9 @@ class Plan:
     studies: list[Side]
     quick: bool
     checks: bool
+    #: run the equation-level check too (with ``equation_states`` random states per model)
+    equations: bool = False
+    equation_states: int = 1000
 
     @property
     def tasks(self) -> list[tuple[str, Side]]:
@@ -137,15 +144,18 @@ class Plan:
 
 def plan(system: System, mjcfs: Sequence[str | Path] | None = None,
          scenarios: Sequence[str] | None = None, *, quick: bool = False, checks: bool = True,
-         studies: bool = False, law: Callable[[Scenario], Scenario] | None = None) -> Plan:
-    """Load and validate the files, choose the scenarios and list every side (see :func:`run`)."""
+         studies: bool = False, law: Callable[[Scenario], Scenario] | None = None,
+         equations: bool = False, equation_states: int = 1000) -> Plan:
+    """Load and validate the files, choose the scenarios and list every side (see :func:`run`);
+    ``equations``: the equation-level check as well, on the scenarios' reference runs."""
     paths, params = load(system, mjcfs)
     chosen = select(system, params, scenarios, quick)
     if law is not None:
         chosen = [law(sc) for sc in chosen]
     sides = {sc.name: system.sides(params, paths, sc, quick) for sc in chosen}
     study_sides = system.studies(params, paths) if studies else []
-    return Plan(system, paths, params, chosen, sides, study_sides, quick, checks)
+    return Plan(system, paths, params, chosen, sides, study_sides, quick, checks, equations,
+                equation_states)
 
 
 def finish(p: Plan, done: dict[tuple[str, str], Any], checks: Checks | None = None,
@@ -162,9 +172,11 @@ def finish(p: Plan, done: dict[tuple[str, str], Any], checks: Checks | None = No
         records += judge_all(system, sc.name, system.comparisons(params, sc, runs), runs)
         results[sc.name] = ScenarioResult(sc, runs, records)
     study_results = {label: r for (g, label), r in done.items() if g == "__study__"}
+    equations = done.get(("__equations__", ""))
     result = RunResult(system, p.paths, params, results, jobs=jobs, studies=study_results)
     if p.checks:
         result.checks = checks if checks is not None else system.checks(params, p.paths, p.quick)
+    result.equations = equations
     if study_results:
         result.study_records = system.study_records(params, study_results)
     return result
@@ -235,6 +247,8 @@ def run_many(plans: Sequence[Plan], jobs: int = 1,
         if p.checks:
             mine.append(scheduler.Job((i, "__checks__", ""), partial(
                 p.system.checks, p.params, p.paths, p.quick), 1.0, rank=rank))
+        if p.equations:
+            mine.append(_equations_job(i, p, rank))
         jobs_list += mine
         left[i] = len(mine)
     seconds = dict.fromkeys(range(len(plans)), 0.0)
@@ -282,6 +296,19 @@ def run_many(plans: Sequence[Plan], jobs: int = 1,
     for i in last:
         complete(i, collected.pop(i))
     return results
+
+
+def _equations_job(i: int, p: Plan, rank: int) -> scheduler.Job:
+    """The equation-level check of plan ``i``, after the reference sides it takes states from."""
+    ref = p.system.equations_reference
+    needs = tuple((sc.name, (i, sc.name, ref)) for sc in p.scenarios
+                  if any(s.label == ref for s in p.sides[sc.name]))
+    return scheduler.Job((i, "__equations__", ""), partial(_check_equations, p), 10.0, needs, rank)
+
+
+def _check_equations(p: Plan, **refs):
+    from .equations import check_equations
+    return check_equations(p.system, p.params, p.paths, states=p.equation_states, refs=refs)
 
 
 class _Finisher:

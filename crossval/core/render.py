@@ -64,6 +64,8 @@ class Section:
     figures: list[str]
     animations: list[str]
     wall_s: float
+    #: the equation-level check's section (Markdown), shown before the prose and figures
+    equations: str = ""
 
 
 @dataclass
@@ -230,7 +232,10 @@ def _md_media(section: Section) -> list[str]:
 
 def _md_section(section: Section) -> list[str]:
     out = [f'<a id="{section.anchor}"></a>', "", f"## {md.cell(section.title)}", "",
-           f"Compute time {section.wall_s:.1f} s.", "", section.prose.strip(), ""]
+           f"Compute time {section.wall_s:.1f} s.", ""]
+    if section.equations:
+        out += [section.equations.strip(), ""]
+    out += [section.prose.strip(), ""]
     out += _md_media(section)
     if section.errata:
         rows = [_errata_cells(e) for e in section.errata]
@@ -337,7 +342,8 @@ def _html_cases(section: Section) -> str:
 
 def _html_section(section: Section) -> str:
     parts = [f'<section id="{section.anchor}"><h2>{_e(section.title)}</h2>',
-             f'<p class="meta">Compute time {section.wall_s:.1f} s.</p>', md.to_html(section.prose),
+             f'<p class="meta">Compute time {section.wall_s:.1f} s.</p>',
+             md.to_html(section.equations) if section.equations else "", md.to_html(section.prose),
              _html_media(section)]
     if section.errata:
         rows = ["<tr>" + "".join(f"<td>{_e(c)}</td>" for c in _errata_cells(e)) + "</tr>"

@@ -30,12 +30,20 @@ class VariantCase:
     path: Path
     scenario: str | None
 
-    def assert_agrees(self, quick: bool = True):
+    #: the equation-level check runs with the file's first scenario (once per file)
+    first: bool = True
+
+    def assert_agrees(self, quick: bool = True, states: int = 200):
+        """The file's scenario agrees; with its first scenario, its equations agree too
+        (:func:`crossval.testing.assert_equations_agree`, ``states`` random states)."""
         from crossval.systems import get_system, recognise
-        from crossval.testing import assert_agrees
+        from crossval.testing import assert_agrees, assert_equations_agree
         system = get_system(recognise(self.path))
-        return assert_agrees(system, [self.scenario] if self.scenario else None,
-                             model=self.path, quick=quick)
+        result = assert_agrees(system, [self.scenario] if self.scenario else None,
+                               model=self.path, quick=quick)
+        if self.first:
+            assert_equations_agree(system, self.path, states=states, along=10)
+        return result
 
 
 def pytest_generate_tests(metafunc):
@@ -54,7 +62,7 @@ def pytest_generate_tests(metafunc):
             scenarios = list(system.scenarios(system.load(f), quick=True))
         except CrossvalError:
             scenarios = [None]      # the test reports the recognition or model error
-        for sc in scenarios:
-            cases.append(VariantCase(f, sc))
+        for k, sc in enumerate(scenarios):
+            cases.append(VariantCase(f, sc, k == 0))
             ids.append(f"{f.stem}-{sc}")
     metafunc.parametrize("crossval_variant", cases, ids=ids)

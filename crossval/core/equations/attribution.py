@@ -171,39 +171,40 @@ class Attributor:
 def expected_match(model: EquationModel, records: list[EquationRecord]) -> list[EquationRecord]:
     """A deliberately wrong model's records, judged by whether the check named its defect.
 
-    ``value`` becomes the largest error of the expected coefficients (0 where the expected
-    term has none), infinite when a flagged term is not expected or an expected one is not
-    flagged; ``tolerance`` the defect's coefficient tolerance.
+    A record of an equation the defect is expected in gets as ``value`` the largest error
+    of the expected coefficients (0 where the expected term has none), infinite when a
+    flagged term there is not expected or an expected one is flagged nowhere; its tolerance
+    is the defect's coefficient tolerance.  The model's other records are judged as any
+    (a term flagged there is unexpected).  All are marked ``expected_defect``.
     """
     from dataclasses import replace
     defect: ExpectedDefect = model.expected
     flagged = {(r.equation, t.kind, t.name): t for r in records for t in r.flagged}
-    found_all = True
-    errors = {}
+    missing, errors = set(), {}
     for e in defect.terms:
         hits = [k for k in flagged if k[0] == e.equation and k[1] == e.kind
                 and (e.name == "*" or k[2] == e.name)]
         if not hits:
-            found_all = False
-            continue
+            missing.add(e.equation)
         for k in hits:
             c = flagged[k].coefficient
             err = 0.0 if e.coefficient is None else (
                 float("inf") if c is None else abs(c - e.coefficient))
             errors[k] = max(errors.get(k, 0.0), err)
-    unexpected = [k for k in flagged if k not in errors]
+    expected_here = {e.equation for e in defect.terms}
     tol = float(defect.coefficient_tolerance.limit)
     out = []
-    expected_here = {e.equation for e in defect.terms}
     for r in records:
+        if r.equation not in expected_here:
+            out.append(replace(r, expected_defect=True))
+            continue
+        wrong = [k for k in flagged if k[0] == r.equation and k not in errors]
         mine = [v for k, v in errors.items() if k[0] == r.equation]
-        wrong = [k for k in unexpected if k[0] == r.equation]
-        value = float("inf") if (wrong or not found_all) else max(mine, default=0.0)
+        value = float("inf") if (wrong or r.equation in missing) else max(mine, default=0.0)
         named = "named as expected" if value <= tol else "NOT named as expected"
-        text = (f"{r.text}. Deliberately wrong model, defect {named}: {defect.reason}"
-                if r.equation in expected_here or value > tol else r.text)
         out.append(replace(r, value=value, tolerance=tol, passed=value <= tol,
-                           expected_defect=True, text=text,
+                           expected_defect=True, defect_here=True,
+                           text=f"{r.text}. Deliberately wrong model, defect {named}: {defect.reason}",
                            judged="error of the expected defect's coefficient",
                            note=defect.coefficient_tolerance.reason))
     return out

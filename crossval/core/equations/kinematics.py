@@ -18,7 +18,7 @@ else.  Actuators that realize a constraint (a stiff damper, named as the twin's
 ``devices``) must see zero velocity too.
 
 *The state map.* ``qvel`` must be the time derivative of ``qpos`` along the model's flow
-(``mj_differentiatePos`` of the mapped configurations, eighth-order central differences
+(``mj_differentiatePos`` of the mapped configurations, tenth-order central differences
 with their error bound), and ``qvel`` must be affine in the model's speeds (``qvel(u) =
 J u + qvel(0)``). A free joint's angular velocity written in the world frame instead of the
 body frame, or a sign convention flipped, fails here.
@@ -190,7 +190,7 @@ def _family(geom: str) -> str:
 
 
 #: the state map's self-consistency, relative to the largest speed (at least 1 m/s or rad/s)
-MAP_TOLERANCE = (1e-10, "the eighth-order difference of qpos along the flow is exact to about "
+MAP_TOLERANCE = (1e-10, "the tenth-order difference of qpos along the flow is exact to about "
                         "1e-13 of the speeds (its bound is stated); a map whose qvel is not the "
                         "rate of its qpos (a free joint's angular velocity in the world frame, a "
                         "flipped sign) is off by order 1")

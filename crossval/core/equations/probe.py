@@ -15,7 +15,9 @@ they are absent: contact softness, the solver and the timestep do not enter.
 
 The dynamics quantities are computed by MuJoCo's own pipeline stages without collision
 (kinematics, com, tendons, ``mj_makeM``, transmission, ``mj_fwdVelocity``,
-``mj_fwdActuation``): collision and constraints do not change them.  The kinematic check
+``mj_fwdActuation``): collision and constraints do not change them.  The position stages
+run once per mapped configuration: states that differ only in speeds and inputs (the
+structured states of :mod:`.structured`) reuse them.  The kinematic check
 (:mod:`.kinematics`) runs the whole ``mj_forward`` on its own data.
 """
 from __future__ import annotations
@@ -114,6 +116,10 @@ class TwinProbe:
         self.model, self.twin = model, twin
         self.m = load_model(twin.path)
         self.d = mujoco.MjData(self.m)
+        #: the data MuJoCo's terms are computed on: its position stages are those of the last
+        #: configuration (qpos, mocap, time), kept while the configuration does not change
+        self._dyn = mujoco.MjData(self.m)
+        self._dyn_key = None
         self._M = np.zeros((self.m.nv, self.m.nv))
         #: MuJoCo's terms by state, shared by the models that use this same map (a model and its
         #: deliberately wrong variant in the same coordinates): one evaluation serves both
@@ -175,19 +181,27 @@ class TwinProbe:
         if hit is not None:
             return hit
         self.put(t, x, tau)
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)
-        mujoco.mj_tendon(m, d)
-        mujoco.mj_makeM(m, d)
-        mujoco.mj_transmission(m, d)
-        mujoco.mj_fwdVelocity(m, d)
-        mujoco.mj_fwdActuation(m, d)
-        mujoco.mj_fullM(m, d, self._M)
+        dd = self._dyn
+        pos = (d.time, d.qpos.tobytes(), d.mocap_pos.tobytes(), d.mocap_quat.tobytes())
+        if pos != self._dyn_key:
+            dd.time = d.time
+            dd.qpos[:], dd.mocap_pos[:], dd.mocap_quat[:] = d.qpos, d.mocap_pos, d.mocap_quat
+            mujoco.mj_kinematics(m, dd)
+            mujoco.mj_comPos(m, dd)
+            mujoco.mj_tendon(m, dd)
+            mujoco.mj_makeM(m, dd)
+            mujoco.mj_transmission(m, dd)
+            mujoco.mj_fullM(m, dd, self._M)
+            self._dyn_key = pos
+        dd.qvel[:], dd.ctrl[:], dd.act[:] = d.qvel, d.ctrl, d.act
+        dd.qfrc_applied[:] = d.qfrc_applied
+        mujoco.mj_fwdVelocity(m, dd)
+        mujoco.mj_fwdActuation(m, dd)
         if np.any(d.xfrc_applied):
             raise ValueError(f"{self.twin.path}: the state map set xfrc_applied; put applied "
                              "forces into the model's equations, not into the map")
-        out = Forces(self._M.copy(), d.qfrc_bias.copy(), d.qfrc_passive + d.qfrc_applied,
-                     d.qfrc_actuator.copy())
+        out = Forces(self._M.copy(), dd.qfrc_bias.copy(), dd.qfrc_passive + dd.qfrc_applied,
+                     dd.qfrc_actuator.copy())
         self.cache[key] = out
         return out
 

@@ -8,7 +8,8 @@ The JSON layout is a stable interface (other tools read it)::
                   "kind": "dynamics" | "kinematics", "unit": str,
                   "residual_max": float, "scale": float, "relative": float,
                   "value": float, "tolerance": float, "judged": str,
-                  "bound": float, "passed": bool, "expected_defect": bool, "text": str,
+                  "bound": float, "passed": bool, "expected_defect": bool,
+                  "defect_here": bool, "text": str, "note": str, "wall_s": float,
                   "terms": [{"kind": "configuration" | "input" | "velocity" | "inertia"
                                      | "kinematics",
                              "name": str, "value": float, "relative": float,
@@ -67,6 +68,8 @@ class EquationRecord:
     #: the tolerance's reason
     note: str = ""
     wall_s: float = 0.0
+    #: a deliberately wrong model's defect is expected in this record
+    defect_here: bool = False
 
     @property
     def flagged(self) -> list[EquationTerm]:

@@ -231,16 +231,12 @@ class EquationSpec:
     models : tuple of EquationModel
     box : str
         The reason of the random states' box (what ranges, and why they are enough).
-    reference : str, optional
-        The label of the side whose trajectories give the states along each scenario
-        (``along``); in a report the check reuses those runs.
     tolerance : Tolerance
         The relative tolerance of every equation and term (default: rounding).
     """
 
     models: tuple[EquationModel, ...]
     box: str
-    reference: str | None = None
     tolerance: Tolerance = RELATIVE_TOLERANCE
 
     def __post_init__(self):

@@ -9,7 +9,11 @@
 
 Each model's state map puts the ball where the model says it is, spinning as the model says
 (its own rolling rule), on the exact outline; MuJoCo's plates are the capsule chains of the
-MJCF.  The velocity-product term of the map along the flow is taken by differences.  The
+MJCF.  The maps' Jacobians and velocity-product terms are in closed form: for model 1 the
+derivation's ball-centre Jacobian and convective acceleration (``reduced.compiled``) and the
+spin's ``k'(beta) beta'^2`` (k the rolling rule's spin per unit beta'); for model 2 its rates
+themselves, the dependent ones' rates at held (theta', beta') from the differentiated
+constraints ``G_dep q''_dep = -G' q'``.  The
 outline-rule model's dynamics are those of its own (wrong) constraint, projected
 consistently: its defect is kinematic, the contact slip MuJoCo's contact rows see, which the
 check must name (and nothing in the dynamics).
@@ -42,6 +46,13 @@ CONTACT_DISTANCE = 1e-6
 KINEMATIC = Tolerance(1e-12, "rounding, once the capsule chain's facets are allowed for: "
                              "MuJoCo's contact point is off the ideal one by the depth and by up "
                              "to the facet offset (the contact rows' allowance)")
+
+
+#: model 2 is checked with its Baumgarte rate at zero [1/s]: on the constraint manifold the
+#: stabilization terms (2 alpha G q' + alpha^2 Phi) vanish identically, they are the integrator's
+#: device, not the equations; at the runs' 200 1/s they would only amplify the rounding of Phi
+#: (~1e-17 m x alpha^2 = 4e-13 m/s^2, measured as 1.5e-12 of the beta equation's scale)
+BAUMGARTE = 0.0
 
 
 def facet_offset(model, params) -> float:
@@ -102,32 +113,89 @@ def _spin_angle(params, variant: str, beta):
     return float(arc) / params.rho
 
 
-def _put_reduced(twin: Twin, params, variant, model, data, t, x, tau) -> None:
-    """The ball on the exact centre path at (theta, beta), spinning by the model's rule."""
-    theta, beta, thd, bed = x
-    o = params.outline
-    qa, va = model.jnt_qposadr[twin.hinge], model.jnt_dofadr[twin.hinge]
-    qb, vb = model.jnt_qposadr[twin.free], model.jnt_dofadr[twin.free]
-    c, s = np.cos(theta), np.sin(theta)
-    R = np.array([[c, s], [-s, c]])
-    P = R @ o.centre_path(beta)
-    v = o.centre_path_speed(beta) * bed * (R @ o.unit_tangent(beta)) + thd * np.array([P[1], -P[0]])
-    phi = theta + _spin_angle(params, variant, beta)
-    data.qpos[qa], data.qvel[va] = theta, thd
-    data.qpos[qb:qb + 7] = (P[0], 0.0, P[1], np.cos(phi / 2), 0.0, np.sin(phi / 2), 0.0)
-    data.qvel[vb:vb + 6] = (v[0], 0.0, v[1], 0.0, thd + _spin_rate(params, variant, beta) * bed, 0.0)
-    data.ctrl[twin.actuator] = tau[0] / twin.gear
+class _Layout:
+    """Where the frame hinge and the ball's free joint live in the twin (dof and qpos addresses)."""
+
+    def __init__(self, twin: Twin):
+        m = twin.model
+        self.qa, self.va = int(m.jnt_qposadr[twin.hinge]), int(m.jnt_dofadr[twin.hinge])
+        self.qb, self.vb = int(m.jnt_qposadr[twin.free]), int(m.jnt_dofadr[twin.free])
+        self.nv, self.act, self.gear = m.nv, twin.actuator, twin.gear
+        # rows of the rates (theta', x', z', spin) in qvel
+        self.rows = [self.va, self.vb, self.vb + 2, self.vb + 4]
+
+    def write(self, data, qpos4, rates4, tau) -> None:
+        """qpos from (theta, x, z, phi), qvel from (theta', x', z', spin), ctrl from tau."""
+        theta, x, z, phi = qpos4
+        data.qpos[self.qa] = theta
+        data.qpos[self.qb:self.qb + 7] = (x, 0.0, z, np.cos(phi / 2), 0.0, np.sin(phi / 2), 0.0)
+        data.qvel[self.rows] = rates4
+        data.ctrl[self.act] = tau[0] / self.gear
+
+    def spread(self, rows4: np.ndarray) -> np.ndarray:
+        """(4, n) rows of (theta', x', z', spin) to (nv, n)."""
+        out = np.zeros((self.nv,) + rows4.shape[1:])
+        out[self.rows] = rows4
+        return out
 
 
-def _put_excess(twin: Twin, model, data, t, x, tau) -> None:
-    """Model 2's coordinates as they are: frame angle, ball centre, ball angle."""
-    qa, va = model.jnt_qposadr[twin.hinge], model.jnt_dofadr[twin.hinge]
-    qb, vb = model.jnt_qposadr[twin.free], model.jnt_dofadr[twin.free]
-    phi = x[3]
-    data.qpos[qa], data.qvel[va] = x[0], x[5]
-    data.qpos[qb:qb + 7] = (x[1], 0.0, x[2], np.cos(phi / 2), 0.0, np.sin(phi / 2), 0.0)
-    data.qvel[vb:vb + 6] = (x[6], 0.0, x[7], 0.0, x[8], 0.0)
-    data.ctrl[twin.actuator] = tau[0] / twin.gear
+class _Reduced:
+    """Model 1's map (ball on the exact centre path, spinning by the rolling rule ``variant``)."""
+
+    def __init__(self, layout: _Layout, params, variant: str):
+        self.lay, self.params, self.variant = layout, params, variant
+        self.out = reduced.compiled(variant)[1]
+        self.pv = params.vector()
+        o, rho = params.outline, params.rho
+        self.k = (lambda b: o.centre_path_speed(b) / rho) if variant == "centre" else (
+            lambda b: o.outline_speed(b) / rho)
+        self.dk = (lambda b: o.centre_path_speed_rate(b) / rho) if variant == "centre" else (
+            lambda b: o.outline_speed_rate(b) / rho)
+        self.arc = (o.centre_path_arc_length if variant == "centre" else o.outline_arc_length)
+
+    def _J4(self, x) -> tuple[np.ndarray, tuple]:
+        o = self.out(x[0], x[1], x[2], x[3], *self.pv)
+        _, _, _, _, _, _, j00, j01, j10, j11, _, _ = o
+        return np.array([[1.0, 0.0], [j00, j01], [j10, j11], [1.0, self.k(x[1])]]), o
+
+    def put(self, model, data, t, x, tau) -> None:
+        J4, o = self._J4(x)
+        phi = x[0] + float(self.arc(x[1])) / self.params.rho
+        self.lay.write(data, (x[0], o[0], o[1], phi), J4 @ x[2:4], tau)
+
+    def jacobian(self, t, x, tau) -> np.ndarray:
+        return self.lay.spread(self._J4(x)[0])
+
+    def drift(self, t, x, tau, xdot) -> np.ndarray:
+        o = self.out(x[0], x[1], x[2], x[3], *self.pv)
+        return self.lay.spread(np.array([0.0, o[4], o[5], self.dk(x[1]) * x[3] ** 2]))
+
+
+class _Excess:
+    """Model 2's map: its coordinates and rates as they are."""
+
+    def __init__(self, layout: _Layout, params):
+        self.lay, self.params = layout, params
+        self.G, self.Gd, _ = excess.compiled()
+        self.pv = params.vector()
+
+    def put(self, model, data, t, x, tau) -> None:
+        self.lay.write(data, (x[0], x[1], x[2], x[3]), (x[5], x[6], x[7], x[8]), tau)
+
+    def _null(self, x) -> np.ndarray:
+        G = np.array(self.G(*x, *self.pv)).reshape(3, 5)
+        N = np.zeros((5, 2))
+        N[0, 0] = N[4, 1] = 1.0
+        N[1:4] = np.linalg.solve(G[:, 1:4], -G[:, [0, 4]])
+        return N, G
+
+    def jacobian(self, t, x, tau) -> np.ndarray:
+        return self.lay.spread(self._null(x)[0][:4])
+
+    def drift(self, t, x, tau, xdot) -> np.ndarray:
+        _, G = self._null(x)
+        dep = np.linalg.solve(G[:, 1:4], -np.array(self.Gd(*x, *self.pv)))
+        return self.lay.spread(np.array([0.0, *dep]))
 
 
 def _excess_rates(params, x: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -135,20 +203,18 @@ def _excess_rates(params, x: np.ndarray, u: np.ndarray) -> np.ndarray:
     return excess.consistent_state(params, x[0], x[4], u[0], u[1], phi0=x[3])
 
 
-def _excess_mass(params, t, x, tau):
-    """N^T diag(J_f, m, m, J_b, 0) N, N = d q' / d (theta', beta') on the constraints."""
-    fG, _, _ = excess.compiled()
-    G = np.array(fG(*x, *params.vector())).reshape(3, 5)
-    N = np.zeros((5, 2))
-    N[0, 0] = N[4, 1] = 1.0
-    N[1:4] = np.linalg.solve(G[:, 1:4], -G[:, [0, 4]])
+def _excess_mass(excess_map, params, t, x, tau):
+    """N^T diag(J_f, m, m, J_b, 0) N, N = d q' / d (theta', beta') on the constraints: the
+    model's own inertia in its independent speeds."""
+    N, _ = excess_map._null(x)
     M = np.diag([params.frame_inertia, params.ball_mass, params.ball_mass, params.ball_inertia, 0.0])
     return N.T @ M @ N
 
 
-def _twin(path, put, offset: float) -> TwinMap:
-    return TwinMap("mujoco", path, put, kinematic_tolerance=KINEMATIC,
-                   contact_distance=CONTACT_DISTANCE, contact_offset=offset)
+def _twin(path, m, offset: float) -> TwinMap:
+    return TwinMap("mujoco", path, m.put, jacobian=m.jacobian, drift=m.drift,
+                   kinematic_tolerance=KINEMATIC, contact_distance=CONTACT_DISTANCE,
+                   contact_offset=offset)
 
 
 def spec(params, paths, references) -> EquationSpec:
@@ -156,6 +222,7 @@ def spec(params, paths, references) -> EquationSpec:
     path = paths[0]
     twin = Twin(load_model(path), params, path)
     offset = facet_offset(twin.model, params)
+    layout = _Layout(twin)
     mh, _ = reduced.compiled("centre")
     mh_o, _ = reduced.compiled("outline")
     pv = params.vector()
@@ -171,15 +238,16 @@ def spec(params, paths, references) -> EquationSpec:
         models.append(EquationModel(
             label, speeds, units, (2, 3), (CHANNEL,),
             partial(_rhs, generated.compiled_rhs(f"model1_{variant}"), reduced.parameter_vector(params), 4),
-            (_twin(path, partial(_put_reduced, twin, params, variant), offset),), _reduced_draw,
+            (_twin(path, _Reduced(layout, params, variant), offset),), _reduced_draw,
             partial(_along, np.asarray), mass_matrix=partial(_reduced_mass, m, pv),
             expected=expected, description=f"model 1, {variant} rolling rule",
             equation_notes=notes))
+    ex = _Excess(layout, params)
     models.append(EquationModel(
         "model2", speeds, units, (5, 9), (CHANNEL,),
-        partial(_rhs, excess.compiled_rhs(), excess.parameter_vector(params), 10),
-        (_twin(path, partial(_put_excess, twin), offset),), partial(_excess_draw, params),
+        partial(_rhs, excess.compiled_rhs(), excess.parameter_vector(params, BAUMGARTE), 10),
+        (_twin(path, ex, offset),), partial(_excess_draw, params),
         partial(_along, lambda s: excess.consistent_state(params, *s)),
-        mass_matrix=partial(_excess_mass, params), with_speeds=partial(_excess_rates, params),
+        mass_matrix=partial(_excess_mass, ex, params), with_speeds=partial(_excess_rates, params),
         description="model 2, excess coordinates with multipliers", equation_notes=notes))
-    return EquationSpec(tuple(models), BOX, "model1")
+    return EquationSpec(tuple(models), BOX)

@@ -88,6 +88,8 @@ class ButterflySystem(System):
     def simulate_reference(self, params, scenario):
         return runs.run_model1(params, scenario)
 
+    equations_reference = "model1"
+
     def equations(self, params, mjcfs, references):
         from .equations import spec
         return spec(params, [str(p) for p in mjcfs], references)

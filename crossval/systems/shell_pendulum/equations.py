@@ -26,7 +26,6 @@ from crossval.core.equations import (EquationModel, EquationSpec, ExpectedDefect
 from crossval.core.mjcf import load_model
 
 from .scenarios import INPUT
-from .sides import REFERENCE
 from .twin import ShellPendulumSim
 
 SPEEDS = ("theta_1", "theta_2")
@@ -123,4 +122,4 @@ def spec(params, paths) -> EquationSpec:
     maps = {name: _twin_maps(FORMULATIONS[name], paths) for name in FORMULATIONS}
     models = [_model(params, paths, name, False, maps[name]) for name in FORMULATIONS]
     models += [_model(params, paths, name, True, maps[name]) for name in FORMULATIONS]
-    return EquationSpec(tuple(models), BOX, REFERENCE)
+    return EquationSpec(tuple(models), BOX)

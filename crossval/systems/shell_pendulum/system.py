@@ -126,6 +126,8 @@ class ShellPendulum(System):
         from . import section
         return section.section(result)
 
+    equations_reference = REFERENCE
+
     def equations(self, params, mjcfs, references):
         from .equations import spec
         return spec(params, [str(p) for p in mjcfs])

@@ -140,4 +140,4 @@ def spec(params, paths, references) -> EquationSpec:
                             "the print's M-bar leaves out the cart's I_ux and I_uy (the "
                             "errata table's I_ux = I_uy = 0)"),
              "route A with the print's M-bar (I_ux = I_uy = 0)", inertia=P0))
-    return EquationSpec(models, BOX, ANALYTIC)
+    return EquationSpec(models, BOX)

@@ -77,6 +77,8 @@ class Sphericle(System):
         return section.section(result)
 
     # -- the harness's generic studies and the animation --------------------------------
+    equations_reference = ANALYTIC
+
     def equations(self, params: Params, mjcfs: Sequence[Path], references):
         from .equations import spec
         return spec(params, [str(p) for p in mjcfs], references)
