@@ -202,7 +202,8 @@ class MechanicsModel:
     def from_function(cls, f: Callable, *, state_names: Sequence[str],
                       param_names: Sequence[str] = (), input_names: Sequence[str] = (),
                       n_q: int | None = None,
-                      outputs: Mapping[str, Callable] | None = None) -> MechanicsModel:
+                      outputs: Mapping[str, Callable] | None = None,
+                      mass_matrix: Callable | None = None) -> MechanicsModel:
         """Wrap a plain right-hand side ``f(t, x, u, p) -> dx/dt``.
 
         Parameters
@@ -217,14 +218,21 @@ class MechanicsModel:
             Number of coordinates at the head of the state, if meaningful.
         outputs : mapping of str to callable, optional
             Observables ``g(t, x, u, p) -> float``.
+        mass_matrix : callable, optional
+            ``mass_matrix(t, x, u, p) -> M`` (n_speeds, n_speeds): the mass matrix of the
+            equations ``M du/dt = f`` of the speeds ``x[n_q:]`` that ``f`` solves, if the
+            model has one (a model written as ``M(q) q'' = f(q, q', u)``); it lets the
+            equation-level check tell an inertia error from the other terms.
         """
+        if mass_matrix is not None and n_q is None:
+            raise ValueError("a mass matrix needs n_q (where the speeds start in the state)")
         outs = dict(outputs or {})
 
         def out_fn(t, x, u, p):
             return {k: float(g(t, x, u, p)) for k, g in outs.items()}
 
         return cls(tuple(state_names), n_q, tuple(param_names), tuple(input_names),
-                   (), tuple(outs), f, None, out_fn if outs else None)
+                   (), tuple(outs), f, None, out_fn if outs else None, mass_matrix)
 
     @classmethod
     def from_kane(cls, kane: me.KanesMethod, q: Sequence, u: Sequence,

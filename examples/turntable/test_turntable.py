@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from crossval.testing import assert_agrees, check_conformance
+from crossval.testing import assert_agrees, assert_equations_agree, check_conformance
 
 import turntable_system as ts
 
@@ -17,6 +17,19 @@ def test_mujoco_agrees_with_the_kane_model():
     result = assert_agrees(ts.SYSTEM, jobs=2)          # fails with the agreement table
     rec = next(r for r in result.records if r.metric == "centre_xy_max_abs_m")
     assert 0 < rec.value < 1e-4
+
+
+def test_the_equations_are_mujocos():
+    """The Kane model's equations against MuJoCo's at 1,000 states (the check differences the
+    map, so each equation's tolerance is the difference step's resolution, stated): nothing is
+    flagged, and the rolling contact sees no slip at the model's velocities."""
+    report = assert_equations_agree(ts.SYSTEM, jobs=2)   # fails with the equations table
+    for r in report.records:
+        assert not r.flagged, r.text
+        if r.kind == "dynamics":
+            assert r.tolerance <= 1e-10 and r.value <= r.tolerance
+    constraints = next(r for r in report.records if r.equation == "constraints")
+    assert constraints.value <= 1e-12
 
 
 def test_the_derivation_meets_its_closed_form():

@@ -54,7 +54,7 @@ def _along(model: EquationModel, refs: Mapping[str, Any], n: int) -> list[Sample
 
 
 def check_pair(system: str, spec: EquationSpec, model: EquationModel, twin, samples,
-               cache: dict) -> list[EquationRecord]:
+               cache: dict | None) -> list[EquationRecord]:
     """Records of one model against one twin over ``samples``."""
     start = time.perf_counter()
     probe = TwinProbe(model, twin, cache)
@@ -86,7 +86,7 @@ def check_pair(system: str, spec: EquationSpec, model: EquationModel, twin, samp
 
 def _group(system: str, spec: EquationSpec, pairs, samples: dict[str, list[Sample]]):
     """The records of pairs that share one state map (and so one cache), in order."""
-    cache: dict = {}
+    cache: dict | None = {} if len(pairs) > 1 else None
     out = []
     for model, twin in pairs:
         out += check_pair(system, spec, model, twin, samples[model.label], cache)

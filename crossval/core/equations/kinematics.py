@@ -79,6 +79,8 @@ class KinematicProbe:
         """``{name: (velocity, allowance)}``: the largest |J_efc qvel| of each equality and near
         contact (m/s; a contact's torsional and rolling rows in rad/s) and each device's
         speed, with the part a contact's depth explains (below)."""
+        if not self.probe.share:
+            return self._constraints(sample)
         key = ("constraints", float(sample.t), np.asarray(sample.x, float).tobytes(),
                np.asarray(sample.tau, float).tobytes())
         hit = self.probe.cache.get(key)
@@ -152,6 +154,8 @@ class KinematicProbe:
 
     def state_map(self, sample: Sample, J: np.ndarray, steps) -> tuple[dict[str, float], float, float]:
         """``({check: residual}, scale, bound)`` of the map's self-consistency at ``sample``."""
+        if not self.probe.share:
+            return self._state_map(sample, J, steps)
         key = ("map", float(sample.t), np.asarray(sample.x, float).tobytes(),
                np.asarray(sample.tau, float).tobytes())
         hit = self.probe.cache.get(key)

@@ -121,16 +121,23 @@ class TwinProbe:
         self._dyn = mujoco.MjData(self.m)
         self._dyn_key = None
         self._M = np.zeros((self.m.nv, self.m.nv))
+        # the arrays of both datas, fetched once (each attribute access builds a new view)
+        names = ("qpos", "qvel", "ctrl", "act", "qfrc_applied", "xfrc_applied", "mocap_pos",
+                 "mocap_quat", "qfrc_bias", "qfrc_passive", "qfrc_actuator")
+        self._v = {k: getattr(self.d, k) for k in names}
+        self._w = {k: getattr(self._dyn, k) for k in names}
         #: MuJoCo's terms by state, shared by the models that use this same map (a model and its
         #: deliberately wrong variant in the same coordinates): one evaluation serves both
         self.cache = {} if cache is None else cache
+        #: whether other models use this map (only then is the cache of MuJoCo's terms kept)
+        self.share = cache is not None
 
     # -- the map -------------------------------------------------------------------------
     def put(self, t: float, x: np.ndarray, tau: np.ndarray) -> None:
         m, d = self.m, self.d
         mujoco.mj_resetData(m, d)
         d.time = t
-        self.twin.put(m, d, t, np.asarray(x, float), np.asarray(tau, float))
+        self.twin.put(m, d, t, x, tau)
 
     def qvel(self, t, x, tau) -> np.ndarray:
         self.put(t, x, tau)
@@ -175,56 +182,65 @@ class TwinProbe:
     # -- MuJoCo's terms ---------------------------------------------------------------------
     def forces(self, t, x, tau) -> Forces:
         """MuJoCo's inertia and forces at the mapped state (no collision, no constraints)."""
-        m, d = self.m, self.d
-        key = ("forces", float(t), np.asarray(x, float).tobytes(), np.asarray(tau, float).tobytes())
-        hit = self.cache.get(key)
-        if hit is not None:
-            return hit
+        out = Forces(np.empty((self.m.nv, self.m.nv)), *(np.empty(self.m.nv) for _ in range(3)))
+        self._forces_into(t, np.asarray(x, float), np.asarray(tau, float), out.M, out.bias,
+                          out.passive, out.actuator)
+        return out
+
+    def _forces_into(self, t, x, tau, M, bias, passive, actuator) -> None:
+        """MuJoCo's terms at the mapped state, written into the given rows (the hot path)."""
+        if self.share:
+            key = (float(t), x.tobytes(), tau.tobytes())
+            hit = self.cache.get(key)
+            if hit is not None:
+                M[:], bias[:], passive[:], actuator[:] = hit
+                return
+        m, d, dd, v, w = self.m, self.d, self._dyn, self._v, self._w
         self.put(t, x, tau)
-        dd = self._dyn
-        pos = (d.time, d.qpos.tobytes(), d.mocap_pos.tobytes(), d.mocap_quat.tobytes())
-        if pos != self._dyn_key:
+        if self._dyn_key != d.time or not np.array_equal(w["qpos"], v["qpos"]) or (
+                m.nmocap and not (np.array_equal(w["mocap_pos"], v["mocap_pos"])
+                                  and np.array_equal(w["mocap_quat"], v["mocap_quat"]))):
             dd.time = d.time
-            dd.qpos[:], dd.mocap_pos[:], dd.mocap_quat[:] = d.qpos, d.mocap_pos, d.mocap_quat
+            w["qpos"][:], w["mocap_pos"][:], w["mocap_quat"][:] = v["qpos"], v["mocap_pos"], v["mocap_quat"]
             mujoco.mj_kinematics(m, dd)
             mujoco.mj_comPos(m, dd)
             mujoco.mj_tendon(m, dd)
             mujoco.mj_makeM(m, dd)
             mujoco.mj_transmission(m, dd)
             mujoco.mj_fullM(m, dd, self._M)
-            self._dyn_key = pos
-        dd.qvel[:], dd.ctrl[:], dd.act[:] = d.qvel, d.ctrl, d.act
-        dd.qfrc_applied[:] = d.qfrc_applied
-        mujoco.mj_fwdVelocity(m, dd)
-        mujoco.mj_fwdActuation(m, dd)
-        if np.any(d.xfrc_applied):
+            self._dyn_key = d.time
+        if v["xfrc_applied"].any():
             raise ValueError(f"{self.twin.path}: the state map set xfrc_applied; put applied "
                              "forces into the model's equations, not into the map")
-        out = Forces(self._M.copy(), dd.qfrc_bias.copy(), dd.qfrc_passive + dd.qfrc_applied,
-                     dd.qfrc_actuator.copy())
-        self.cache[key] = out
-        return out
+        w["qvel"][:], w["ctrl"][:], w["act"][:] = v["qvel"], v["ctrl"], v["act"]
+        w["qfrc_applied"][:] = v["qfrc_applied"]
+        mujoco.mj_fwdVelocity(m, dd)
+        mujoco.mj_fwdActuation(m, dd)
+        M[:], bias[:], actuator[:] = self._M, w["qfrc_bias"], w["qfrc_actuator"]
+        np.add(w["qfrc_passive"], w["qfrc_applied"], out=passive)
+        if self.share:
+            self.cache[key] = (M.copy(), bias.copy(), passive.copy(), actuator.copy())
 
     def batch(self, samples: list[Sample], steps: list | None = None) -> Batch:
         """MuJoCo's side at every sample; ``steps[k]``: the flow step candidates of sample ``k``
         (default: chosen from the sample's own rates)."""
         model, nv = self.model, self.m.nv
         N, n = len(samples), len(model.speed_index)
-        idx = list(model.speed_index)
-        out = Batch(list(samples), np.empty((N, n)), np.empty((N, nv, n)), np.empty((N, nv)),
+        idx = np.asarray(model.speed_index)
+        out = Batch(list(samples), np.empty((N, n)), np.empty((N, nv, n)), np.zeros((N, nv)),
                     np.zeros((N, nv)), np.empty((N, nv, nv)), np.empty((N, nv)),
                     np.empty((N, nv)), np.empty((N, nv)), np.zeros(N))
-        analytic = self.twin.drift is not None
+        jac, drift = self.twin.jacobian, self.twin.drift
         for k, (t, x, tau) in enumerate(samples):
+            x, tau = np.asarray(x, float), np.asarray(tau, float)
             xdot = np.asarray(model.rhs(t, x, tau), float)
             out.udot[k] = xdot[idx]
-            out.J[k] = self.jacobian(t, x, tau)
-            if analytic:
-                out.a0[k] = self.twin.drift(t, x, tau, xdot)
+            out.J[k] = jac(t, x, tau) if jac is not None else self.jacobian(t, x, tau)
+            if drift is not None:
+                out.a0[k] = drift(t, x, tau, xdot)
             else:
                 st = steps[k] if steps is not None and steps[k] is not None else \
                     stencil.flow_steps(float(np.max(np.abs(xdot), initial=0.0)))
                 out.a0[k], out.a0_bound[k], out.steps[k] = self.drift(t, x, tau, xdot, st)
-            f = self.forces(t, x, tau)
-            out.M[k], out.bias[k], out.passive[k], out.actuator[k] = f.M, f.bias, f.passive, f.actuator
+            self._forces_into(t, x, tau, out.M[k], out.bias[k], out.passive[k], out.actuator[k])
         return out
