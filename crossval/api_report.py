@@ -58,6 +58,7 @@ def section(system, result) -> SectionText:
                   "| integrator | dt [s] | error | device |", "|---|---|---|---|"]
         lines += [f"| {p.integrator} | {p.timestep:g} | {p.error:.3e} | {p.device:.3e} |" for p in points]
         lines += ["", "Observed order: " + ", ".join(f"{k} {v:.2f}" for k, v in orders.items()) + "."]
+    lines += _equations_beside_trajectories(result)
     if system.notes:
         lines += ["", system.notes]
     heads = []
@@ -69,6 +70,40 @@ def section(system, result) -> SectionText:
                                   worst.value, system.units.get(worst.metric.split("_max_abs")[0], ""),
                                   f"aim ≤ {worst.tolerance:g} (its reason in the case table)"))
     return SectionText("\n".join(lines), heads)
+
+
+def _equations_beside_trajectories(result) -> list[str]:
+    """The equation-level check's figure beside each scenario's trajectory figure, with what
+    their pairing means (both computed in this run)."""
+    eq = result.equations
+    if eq is None:
+        return []
+    dyn = [r for r in eq.records if r.kind == "dynamics"]
+    cons = [r for r in eq.records if r.equation == "constraints"]
+    rows = []
+    for sc, res in result.scenarios.items():
+        for r in res.records:
+            if r.reference == "analytic" and not r.premise and r.tolerance is not None:
+                rows.append(f"| {sc}: {r.metric} | {r.value:.3g} | {r.tolerance:g} |")
+    worst = max(dyn, key=lambda r: r.relative)
+    agree = all(r.passed for r in eq.records)
+    lines = ["", "### Equations and trajectories, side by side", "",
+             "| quantity | value | tolerance |", "|---|---|---|",
+             f"| largest relative residual of an equation ({worst.equation}, {eq.states} "
+             f"states) | {worst.relative:.2g} | {worst.tolerance:.2g} |",
+             f"| largest constraint velocity at the model's velocities [m/s] | "
+             f"{max(r.residual_max for r in cons):.2g} | {min(r.tolerance for r in cons):.2g} |",
+             *rows, ""]
+    if agree:
+        lines.append("The model's equations are MuJoCo's, state by state, to the check's "
+                     "resolution: the trajectory difference above does not come from the "
+                     "model's equations but from how the two sides integrate them (MuJoCo's "
+                     "soft contacts and constraint solver, its timestep; the analytic "
+                     "integrator's tolerance).")
+    else:
+        lines.append("The model's equations differ from MuJoCo's (the equation table names the "
+                     "terms): the trajectory difference starts there.")
+    return lines
 
 
 def animation(system, result, scenario: str) -> AnimationSpec | None:

@@ -136,7 +136,8 @@ SYSTEM = register(ModelSystem(
     convergence=ConvergenceSpec(ORBIT, (2e-3, 1e-3, 5e-4, 2.5e-4), ("implicitfast",),
                                 "centre_xy", "slip_speed", rolling_timeconst),
     animation_body="ball", ghost_bodies=("ball",),
-    notes="**What limits the agreement (measured by `explain_residual.py`).** MuJoCo's contact "
+    notes="**What limits the trajectory agreement (measured by `explain_residual.py`)**, where "
+          "the equations agree (the tables above): MuJoCo's contact "
           "constraint leaves out the velocity-product term (Omega z x v for rolling on a turning "
           "table), so the soft friction constraint holds a slip Omega|v|/b, b = 2/(dmax "
           "timeconst); with timeconst = 2 dt its step average moves the orbit by k/(1+k) "
