@@ -9,7 +9,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 #: the file names every built-in system folder has (crossval/systems/<robot>/)
 SYSTEM_FILES = {"__init__.py", "system.py", "model.py", "twin.py", "scenarios.py",
-                "comparisons.py", "checks.py", "figures.py", "section.py"}
+                "comparisons.py", "checks.py", "equations.py", "figures.py", "section.py"}
 BUILTIN = ("shell_pendulum", "sphericle", "butterfly")
 
 
