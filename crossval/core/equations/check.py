@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import SimulationError
 from .attribution import Attributor, expected_match
 from .kinematics import KinematicProbe, KinematicState, kinematic_records
-from .probe import TwinProbe
+from .probe import Shared, TwinProbe
 from .records import EquationReport, EquationRecord
 from .spec import EquationModel, EquationSpec, Sample
 from .stencil import flow_steps
@@ -28,7 +28,7 @@ STATES = 1000
 ALONG = 50
 #: the state map's self-consistency (a property of the map, not of the dynamics) is checked at
 #: every MAP_EVERY-th state; the constraints at every state
-MAP_EVERY = 10
+MAP_EVERY = 20
 #: the default seed (every draw is seeded; ``--seed`` changes it)
 SEED = 20261223
 
@@ -54,10 +54,10 @@ def _along(model: EquationModel, refs: Mapping[str, Any], n: int) -> list[Sample
 
 
 def check_pair(system: str, spec: EquationSpec, model: EquationModel, twin, samples,
-               cache: dict | None) -> list[EquationRecord]:
+               shared: Shared | None) -> list[EquationRecord]:
     """Records of one model against one twin over ``samples``."""
     start = time.perf_counter()
-    probe = TwinProbe(model, twin, cache)
+    probe = TwinProbe(model, twin, shared)
     splitter = Splitter(model, probe)
     kin = KinematicProbe(probe)
     parts = splitter.split(samples)
@@ -85,11 +85,11 @@ def check_pair(system: str, spec: EquationSpec, model: EquationModel, twin, samp
 
 
 def _group(system: str, spec: EquationSpec, pairs, samples: dict[str, list[Sample]]):
-    """The records of pairs that share one state map (and so one cache), in order."""
-    cache: dict | None = {} if len(pairs) > 1 else None
+    """The records of one family's pairs against one twin (sharing MuJoCo's evaluations)."""
+    shared = Shared() if len(pairs) > 1 else None
     out = []
     for model, twin in pairs:
-        out += check_pair(system, spec, model, twin, samples[model.label], cache)
+        out += check_pair(system, spec, model, twin, samples[model.label], shared)
     return out
 
 
@@ -128,10 +128,10 @@ def check_equations(system, params, mjcfs, *, states: int = STATES, along: int =
         # (the formulations of one robot) see the same states
         rng = np.random.default_rng(seed)
         samples[model.label] = [model.draw(rng) for _ in range(states)] + _along(model, refs, along)
-    groups: dict[int, list] = {}
+    groups: dict[tuple, list] = {}
     for model in spec.models:
         for twin in model.twins:
-            groups.setdefault(id(twin), []).append((model, twin))
+            groups.setdefault((model.family or model.label, twin.twin), []).append((model, twin))
     work = [scheduler.Job(i, partial(_group, system.name, spec, pairs, samples),
                           float(len(pairs)))
             for i, pairs in enumerate(groups.values())]

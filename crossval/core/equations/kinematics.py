@@ -79,20 +79,26 @@ class KinematicProbe:
         """``{name: (velocity, allowance)}``: the largest |J_efc qvel| of each equality and near
         contact (m/s; a contact's torsional and rolling rows in rad/s) and each device's
         speed, with the part a contact's depth explains (below)."""
-        if not self.probe.share:
-            return self._constraints(sample)
-        key = ("constraints", float(sample.t), np.asarray(sample.x, float).tobytes(),
-               np.asarray(sample.tau, float).tobytes())
-        hit = self.probe.cache.get(key)
-        if hit is None:
-            hit = self.probe.cache[key] = self._constraints(sample)
-        return hit
-
-    def _constraints(self, sample: Sample) -> dict[str, tuple[float, float]]:
+        sh = self.probe.shared
         m, d = self.m, self.d
+        if sh is not None:
+            key = sh.state_key("constraints", self.probe.twin, *sample)
+            if key in sh.by_state:
+                return sh.by_state[key]
         mujoco.mj_resetData(m, d)
         d.time = sample.t
         self.probe.twin.put(m, d, sample.t, sample.x, sample.tau)
+        if sh is None:
+            return self._constraints()
+        mapped = sh.mapped_key("constraints", d)
+        if mapped not in sh.by_mapped:
+            sh.by_mapped[mapped] = self._constraints()
+        sh.by_state[key] = sh.by_mapped[mapped]
+        return sh.by_state[key]
+
+    def _constraints(self) -> dict[str, tuple[float, float]]:
+        """The constraint velocities of the state the map has just written into ``self.d``."""
+        m, d = self.m, self.d
         mujoco.mj_forward(m, d)
         out: dict[str, tuple[float, float]] = {}
 
@@ -154,14 +160,13 @@ class KinematicProbe:
 
     def state_map(self, sample: Sample, J: np.ndarray, steps) -> tuple[dict[str, float], float, float]:
         """``({check: residual}, scale, bound)`` of the map's self-consistency at ``sample``."""
-        if not self.probe.share:
+        sh = self.probe.shared
+        if sh is None:
             return self._state_map(sample, J, steps)
-        key = ("map", float(sample.t), np.asarray(sample.x, float).tobytes(),
-               np.asarray(sample.tau, float).tobytes())
-        hit = self.probe.cache.get(key)
-        if hit is None:
-            hit = self.probe.cache[key] = self._state_map(sample, J, steps)
-        return hit
+        key = sh.state_key("map", self.probe.twin, *sample)
+        if key not in sh.by_state:
+            sh.by_state[key] = self._state_map(sample, J, steps)
+        return sh.by_state[key]
 
     def _state_map(self, sample: Sample, J: np.ndarray, steps):
         probe, model = self.probe, self.probe.model

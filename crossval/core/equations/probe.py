@@ -109,10 +109,35 @@ def inertia_floor(scale: np.ndarray, M_reduced: np.ndarray, power: float = 0.5) 
     return np.maximum(scale, d * np.max(scale / d, axis=1, keepdims=True))
 
 
+class Shared:
+    """MuJoCo's evaluations shared by the models of one family checked against one twin.
+
+    Looked up first by the model's own state and map (a model and its deliberately wrong
+    variant in the same coordinates: no map call at all), then by the mapped MuJoCo state
+    (``time, qpos, qvel, ctrl, act, qfrc_applied``: the formulations of one mechanism, drawn at
+    the same physical states, map to the same MuJoCo state bit for bit).
+    """
+
+    def __init__(self):
+        self.by_state: dict = {}
+        self.by_mapped: dict = {}
+
+    @staticmethod
+    def state_key(kind: str, twin, t, x, tau) -> tuple:
+        return (kind, id(twin), float(t), np.asarray(x, float).tobytes(),
+                np.asarray(tau, float).tobytes())
+
+    @staticmethod
+    def mapped_key(kind: str, d) -> tuple:
+        return (kind, d.time, d.qpos.tobytes(), d.qvel.tobytes(), d.ctrl.tobytes(),
+                d.act.tobytes(), d.qfrc_applied.tobytes(), d.mocap_pos.tobytes(),
+                d.mocap_quat.tobytes())
+
+
 class TwinProbe:
     """One analytic model and one twin: MuJoCo's projected equations at the model's states."""
 
-    def __init__(self, model: EquationModel, twin: TwinMap, cache: dict | None = None):
+    def __init__(self, model: EquationModel, twin: TwinMap, shared: Shared | None = None):
         self.model, self.twin = model, twin
         self.m = load_model(twin.path)
         self.d = mujoco.MjData(self.m)
@@ -126,11 +151,8 @@ class TwinProbe:
                  "mocap_quat", "qfrc_bias", "qfrc_passive", "qfrc_actuator")
         self._v = {k: getattr(self.d, k) for k in names}
         self._w = {k: getattr(self._dyn, k) for k in names}
-        #: MuJoCo's terms by state, shared by the models that use this same map (a model and its
-        #: deliberately wrong variant in the same coordinates): one evaluation serves both
-        self.cache = {} if cache is None else cache
-        #: whether other models use this map (only then is the cache of MuJoCo's terms kept)
-        self.share = cache is not None
+        #: MuJoCo's evaluations shared with the other models of this model's family (None: alone)
+        self.shared = shared
 
     # -- the map -------------------------------------------------------------------------
     def put(self, t: float, x: np.ndarray, tau: np.ndarray) -> None:
@@ -189,14 +211,22 @@ class TwinProbe:
 
     def _forces_into(self, t, x, tau, M, bias, passive, actuator) -> None:
         """MuJoCo's terms at the mapped state, written into the given rows (the hot path)."""
-        if self.share:
-            key = (float(t), x.tobytes(), tau.tobytes())
-            hit = self.cache.get(key)
+        sh = self.shared
+        if sh is not None:
+            key = sh.state_key("forces", self.twin, t, x, tau)
+            hit = sh.by_state.get(key)
             if hit is not None:
                 M[:], bias[:], passive[:], actuator[:] = hit
                 return
         m, d, dd, v, w = self.m, self.d, self._dyn, self._v, self._w
         self.put(t, x, tau)
+        if sh is not None:
+            mapped = sh.mapped_key("forces", d)
+            hit = sh.by_mapped.get(mapped)
+            if hit is not None:
+                sh.by_state[key] = hit
+                M[:], bias[:], passive[:], actuator[:] = hit
+                return
         if self._dyn_key != d.time or not np.array_equal(w["qpos"], v["qpos"]) or (
                 m.nmocap and not (np.array_equal(w["mocap_pos"], v["mocap_pos"])
                                   and np.array_equal(w["mocap_quat"], v["mocap_quat"]))):
@@ -218,8 +248,9 @@ class TwinProbe:
         mujoco.mj_fwdActuation(m, dd)
         M[:], bias[:], actuator[:] = self._M, w["qfrc_bias"], w["qfrc_actuator"]
         np.add(w["qfrc_passive"], w["qfrc_applied"], out=passive)
-        if self.share:
-            self.cache[key] = (M.copy(), bias.copy(), passive.copy(), actuator.copy())
+        if sh is not None:
+            sh.by_state[key] = sh.by_mapped[mapped] = (M.copy(), bias.copy(), passive.copy(),
+                                                        actuator.copy())
 
     def batch(self, samples: list[Sample], steps: list | None = None) -> Batch:
         """MuJoCo's side at every sample; ``steps[k]``: the flow step candidates of sample ``k``

@@ -171,6 +171,10 @@ class EquationModel:
         One line: what the model is.
     equation_notes : mapping, optional
         A short gloss per speed, e.g. ``{"theta_1": "ball absolute angle"}``.
+    family : str, optional
+        Models of one family are drawn at the same physical states (their ``draw`` consumes
+        the seeded generator the same way) and are checked together, sharing MuJoCo's
+        evaluations where they map to the same MuJoCo state; default: the model alone.
     """
 
     label: str
@@ -187,6 +191,7 @@ class EquationModel:
     expected: ExpectedDefect | None = None
     description: str = ""
     equation_notes: dict = field(default_factory=dict)
+    family: str | None = None
 
     def __post_init__(self):
         n = len(self.speeds)

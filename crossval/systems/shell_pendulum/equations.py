@@ -37,10 +37,16 @@ BOX = ("every configuration (both absolute angles over [-pi, pi]: the equations 
        "and 2 N m)")
 
 
+#: draws are rounded to multiples of 2^-20 (rad, rad/s): the formulations' coordinate changes
+#: (integer matrices) are then exact, so every formulation sees the same physical states bit for
+#: bit, and MuJoCo evaluates each once for all six
+GRID = 2.0 ** -20
+
+
 def _draw(S_inv: np.ndarray, rng: np.random.Generator) -> Sample:
     """A state in the physical box, in the coordinates of the formulation with ``S^-1``."""
-    theta = rng.uniform(-ANGLE, ANGLE, 2)
-    rate = rng.uniform(-RATE, RATE, 2)
+    theta = np.round(rng.uniform(-ANGLE, ANGLE, 2) / GRID) * GRID
+    rate = np.round(rng.uniform(-RATE, RATE, 2) / GRID) * GRID
     tau = rng.uniform(-TORQUE, TORQUE, 1)
     return Sample(0.0, np.concatenate([S_inv @ theta, S_inv @ rate]), tau)
 
@@ -69,8 +75,10 @@ def _mass(name, p, t, x, tau):
     return mass_matrix(name, x[0], x[1], p)
 
 
-def _put(sim: ShellPendulumSim, S: np.ndarray, model, data, t, x, tau) -> None:
-    sim.write_state(data, S @ x[:2], S @ x[2:])
+def _put(sim: ShellPendulumSim, S: tuple, model, data, t, x, tau) -> None:
+    (a, b), (c, d) = S                  # [theta_b, theta_p] = S q, written out (a hot path)
+    q1, q2, w1, w2 = x
+    sim.write_state(data, (a * q1 + b * q2, c * q1 + d * q2), (a * w1 + b * w2, c * w1 + d * w2))
     data.ctrl[sim.layout.motor] = tau[0] / sim.layout.motor_gain
 
 
@@ -87,7 +95,8 @@ def _twin_maps(form, paths) -> tuple[TwinMap, ...]:
             cols.append(data.qvel.copy())
         J = np.column_stack(cols) @ S
         zero = np.zeros(sim.model.nv)
-        out.append(TwinMap(f"mujoco_{sim.layout.kind}", path, partial(_put, sim, S),
+        out.append(TwinMap(f"mujoco_{sim.layout.kind}", path,
+                           partial(_put, sim, tuple(map(tuple, S.tolist()))),
                            jacobian=lambda t, x, tau, J=J: J,
                            drift=lambda t, x, tau, xdot, z=zero: z))
     return tuple(out)
@@ -109,11 +118,11 @@ def _model(params, paths, name: str, excess: bool, maps) -> EquationModel:
     return EquationModel(
         numeric.label, SPEEDS, ("rad/s", "rad/s"), (2, 3), (INPUT,),
         partial(_rhs, compiled_rhs(name), p), maps,
-        partial(_draw, form.S_inv), partial(_along, conv),
+        partial(_draw, np.round(form.S_inv)), partial(_along, conv),
         mass_matrix=partial(_mass, name, params.as_tuple()),
         expected=expected,
         description=f"formulation {name}" + (" with the excess reaction torque" if excess else ""),
-        equation_notes={"theta_1": form.q1, "theta_2": form.q2})
+        equation_notes={"theta_1": form.q1, "theta_2": form.q2}, family="formulations")
 
 
 def spec(params, paths) -> EquationSpec:

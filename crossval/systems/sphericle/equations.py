@@ -18,8 +18,10 @@ is a device on the cart's forbidden axis: its velocity must be zero at the model
 """
 from __future__ import annotations
 
+import math
 from functools import partial
 
+import mujoco
 import numpy as np
 
 from analytic.sphericle.compiled import dynamic_rhs, parameter_vector
@@ -65,8 +67,15 @@ def _along(ref, n: int) -> list[Sample]:
     return [Sample(float(ref.time[i]), X[i], U[min(i, len(U) - 1)]) for i in evenly(len(X), n)]
 
 
+def _rotation(q) -> np.ndarray:
+    """The rotation matrix of a (normalized) quaternion, by MuJoCo's own routine."""
+    out = np.empty(9)
+    mujoco.mju_quat2Mat(out, np.asarray(q, float) / math.sqrt(float(q @ q)))
+    return out.reshape(3, 3)
+
+
 def _jacobian(rho, t, x, tau) -> np.ndarray:
-    Rs_T = quat_to_mat(x[2:6] / np.linalg.norm(x[2:6])).T
+    Rs_T = _rotation(x[2:6]).T
     J = np.zeros((9, 4))
     J[0, 1], J[1, 0] = rho, -rho
     J[3:6, 0], J[3:6, 1] = Rs_T[:, 0], Rs_T[:, 1]
@@ -87,13 +96,13 @@ def _rhs(rhs, p, t, x, tau):
 
 
 def _mass(P, t, x, tau):
-    return mass_matrix(quat_to_mat(x[6:10] / np.linalg.norm(x[6:10])), P)
+    return mass_matrix(_rotation(x[6:10]), P)
 
 
 def _printed_inertia_rhs(correct, P, P0, fbar, t, x, tau):
     """The correct model's kinematics; dnu/dt from the print's M-bar (I_ux = I_uy = 0)."""
     out = correct(t, x, tau)
-    R = quat_to_mat(x[6:10] / np.linalg.norm(x[6:10]))
+    R = _rotation(x[6:10])
     out[10:14] = np.linalg.solve(mass_matrix(R, P0), fbar @ tau - forces(R, x[10:14], P))
     return out
 
@@ -125,7 +134,8 @@ def spec(params, paths, references) -> EquationSpec:
     def make(label, rhs, expected=None, description="", inertia=P):
         return EquationModel(label, SPEEDS, ("rad/s",) * 4, (10, 11, 12, 13), MODEL_INPUTS, rhs,
                              (twin,), _draw, _along, mass_matrix=partial(_mass, inertia),
-                             expected=expected, description=description, equation_notes=NOTES)
+                             expected=expected, description=description, equation_notes=NOTES,
+                             family="route A")
     models = (
         make(ANALYTIC, correct, description="route A (Kane's equations in the quasi-velocities)"),
         make(PRINTED_N, partial(_rhs, dynamic_rhs(True), parameter_vector(params)),
