@@ -153,6 +153,7 @@ class TwinProbe:
         self._w = {k: getattr(self._dyn, k) for k in names}
         #: MuJoCo's evaluations shared with the other models of this model's family (None: alone)
         self.shared = shared
+        self._jac_key, self._jac = None, None
 
     # -- the map -------------------------------------------------------------------------
     def put(self, t: float, x: np.ndarray, tau: np.ndarray) -> None:
@@ -166,21 +167,26 @@ class TwinProbe:
         return self.d.qvel.copy()
 
     def jacobian(self, t, x, tau) -> np.ndarray:
-        """``J = d qvel / d u`` (nv, n_speeds): the system's closed form, else central
-        differences of the map in each speed (exact to rounding for an affine map; the map's
-        affinity is checked by :mod:`.kinematics`)."""
+        """``J = d qvel / d u`` (nv, n_speeds): the system's closed form, else differences of
+        the map in each speed, taken at zero speeds (exact to rounding for a map affine in the
+        speeds, as a state map is; :mod:`.kinematics` checks the affinity). A differenced J is
+        kept for the configuration, time and inputs it belongs to: the structured states of a
+        sample share it."""
         if self.twin.jacobian is not None:
             return np.asarray(self.twin.jacobian(t, x, tau), float)
         model = self.model
         u = model.speeds_of(x)
+        x0 = model.set_speeds(x, np.zeros_like(u))
+        key = (float(t), x0.tobytes(), np.asarray(tau, float).tobytes())
+        if self._jac_key == key:
+            return self._jac
+        base = self.qvel(t, x0, tau)
         J = np.empty((self.m.nv, len(u)))
         for j in range(len(u)):
-            h = max(1.0, abs(u[j]))
-            up, um = u.copy(), u.copy()
-            up[j] += h
-            um[j] -= h
-            J[:, j] = (self.qvel(t, model.set_speeds(x, up), tau)
-                       - self.qvel(t, model.set_speeds(x, um), tau)) / (2.0 * h)
+            e = np.zeros_like(u)
+            e[j] = 1.0
+            J[:, j] = self.qvel(t, model.set_speeds(x, e), tau) - base
+        self._jac_key, self._jac = key, J
         return J
 
     def flow(self, t, x, tau, xdot, s) -> tuple[float, np.ndarray]:

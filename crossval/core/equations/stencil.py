@@ -52,4 +52,4 @@ def flow_steps(rate_scale: float) -> tuple[float, ...]:
     rounding) is smallest near 0.01-0.03 of the flow's time scale, and its widest point (10
     steps) stays within a third of it."""
     base = 1.0 / (1.0 + abs(rate_scale))
-    return tuple(base * c for c in (0.03, 0.015, 0.0075))
+    return tuple(base * c for c in (0.03, 0.012))
