@@ -41,11 +41,18 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
-import numpy as np
-import sympy as sp
-from sympy.physics import mechanics as me
+from typing import TYPE_CHECKING
 
-from .mechanics_symbols import Symbols, dependent_solver, kane_constraints, output_fn, symbol_name
+import numpy as np
+
+if TYPE_CHECKING:
+    import sympy as sp
+    from sympy.physics import mechanics as me
+
+    from .mechanics_symbols import Symbols
+
+# sympy is imported by the constructors that derive (from_kane, from_lagrange), not with the
+# module: a model served by MechanicsModel.cached runs without it.
 
 
 
@@ -80,6 +87,8 @@ class MechanicsModel:
     _dependent: Callable | None = field(repr=False, default=None)
     _outputs: Callable | None = field(repr=False, default=None)
     _mass: Callable | None = field(repr=False, default=None)
+    #: the generated module this model's functions come from (from_kane, from_lagrange)
+    _source: str | None = field(repr=False, default=None)
 
     # ------------------------------------------------------------------ use
     def rhs(self, t: float, x, u_in, p) -> np.ndarray:
@@ -240,7 +249,7 @@ class MechanicsModel:
                   outputs: Mapping[str, sp.Expr] | None = None,
                   velocity_constraints: Sequence[sp.Expr] | None = None,
                   input_rates: str | None = None,
-                  time_symbol: sp.Symbol = me.dynamicsymbols._t) -> MechanicsModel:
+                  time_symbol: sp.Symbol | None = None) -> MechanicsModel:
         """Numeric model from a :class:`~sympy.physics.mechanics.KanesMethod`.
 
         Parameters
@@ -265,14 +274,17 @@ class MechanicsModel:
             ``_f_nh``: sympy keeps them private).
         input_rates : {None, "held", "supplied"}
             Treatment of time derivatives of inputs (module docstring).
-        time_symbol : Symbol
-            The time of the dynamic symbols.
+        time_symbol : Symbol, optional
+            The time of the dynamic symbols (default ``dynamicsymbols._t``).
 
         Returns
         -------
         MechanicsModel
         """
-        mass, forcing = kane.mass_matrix_full, kane.forcing_full
+        from sympy.physics import mechanics as me
+
+        from .mechanics_symbols import Symbols, kane_constraints, symbol_name
+        time_symbol = me.dynamicsymbols._t if time_symbol is None else time_symbol
         kq, ku = list(kane.q), list(kane.u)
         q, u = list(q), list(u)
         if set(q) != set(kq) or len(q) != len(kq):
@@ -283,40 +295,19 @@ class MechanicsModel:
         kdmap = kane.kindiffdict()
         cons = kane_constraints(kane, dep, velocity_constraints, kdmap)
         sym = Symbols(q, u + dep, [], inputs, params, time_symbol, input_rates)
-        order = np.array([kq.index(s) for s in q] + [len(kq) + ku.index(s) for s in u])
-        m_fn, f_fn = sym.compile(mass), sym.compile(forcing)
-        dependent = dependent_solver(cons, dep, sym)
-
-        def rhs(t, x, u_in, p):
-            args = sym.args(t, x, dependent(t, x, u_in, p), u_in, p)
-            return np.linalg.solve(m_fn(*args), np.ravel(f_fn(*args)))[order]
-
-        n, npi = len(kq), len(u)
-        # Kane's dynamic rows are those of kane.u's independent speeds, in its order; the
-        # state's speed j is kane.u[ind[j]], whose equation is row ind[j]
-        ind, dcols = [ku.index(s) for s in u], [ku.index(s) for s in dep]
-
-        def mass(t, x, u_in, p):
-            K = np.asarray(m_fn(*sym.args(t, x, dependent(t, x, u_in, p), u_in, p)), float)[n:, n:]
-            kd, A = K[ind], K[npi:]
-            M = kd[:, ind]
-            if dcols:
-                M = M - kd[:, dcols] @ np.linalg.solve(A[:, dcols], A[:, ind])
-            return M
-
-        names = tuple(symbol_name(s) for s in q + u)
-        out_fn = output_fn(outputs, sym, kdmap, lambda t, x, ui, p: sym.args(
-            t, x, dependent(t, x, ui, p), ui, p))
-        return cls(names, len(q), tuple(map(str, params)), sym.input_names,
-                   tuple(symbol_name(s) for s in dep), tuple(outputs or {}), rhs,
-                   dependent if dep else None, out_fn, mass)
+        recipe = dict(mass="kane", names=[symbol_name(s) for s in q + u], n_q=len(q),
+                      n_kq=len(kq), ind=[ku.index(s) for s in u], dcols=[ku.index(s) for s in dep],
+                      order=[kq.index(s) for s in q] + [len(kq) + ku.index(s) for s in u],
+                      dependent_names=[symbol_name(s) for s in dep])
+        return _generated(recipe, sym, kane.mass_matrix_full, kane.forcing_full, cons, dep,
+                          outputs, kdmap, params)
 
     @classmethod
     def from_lagrange(cls, lagrange: me.LagrangesMethod, q: Sequence,
                       params: Sequence[sp.Symbol], inputs: Sequence = (), *,
                       outputs: Mapping[str, sp.Expr] | None = None,
                       input_rates: str | None = None,
-                      time_symbol: sp.Symbol = me.dynamicsymbols._t) -> MechanicsModel:
+                      time_symbol: sp.Symbol | None = None) -> MechanicsModel:
         """Numeric model from a :class:`~sympy.physics.mechanics.LagrangesMethod`.
 
         Parameters
@@ -334,29 +325,73 @@ class MechanicsModel:
         -------
         MechanicsModel
         """
-        mass, forcing = lagrange.mass_matrix_full, lagrange.forcing_full
+        import sympy as sp
+        from sympy.physics import mechanics as me
+
+        from .mechanics_symbols import Symbols, symbol_name
+        time_symbol = me.dynamicsymbols._t if time_symbol is None else time_symbol
         lq, q = list(lagrange.q), list(q)
         if set(q) != set(lq) or len(q) != len(lq):
             raise ValueError(f"q must list the coordinates of lagrange.q = {lq}")
         qd = [s.diff(time_symbol) for s in q]
         sym = Symbols(q, [], qd, inputs, params, time_symbol, input_rates)
         n = len(q)
-        order = np.array([lq.index(s) for s in q] + [n + lq.index(s) for s in q])
-        m_fn, f_fn = sym.compile(mass), sym.compile(forcing)
-
-        def rhs(t, x, u_in, p):
-            args = sym.args(t, x, np.zeros(0), u_in, p)
-            return np.linalg.solve(m_fn(*args), np.ravel(f_fn(*args)))[order]
-
-        perm = [lq.index(s) for s in q]
-
-        def mass(t, x, u_in, p):
-            K = np.asarray(m_fn(*sym.args(t, x, np.zeros(0), u_in, p)), float)[n:2 * n, n:2 * n]
-            return K[np.ix_(perm, perm)]
-
         constrained = bool(getattr(lagrange, "coneqs", None))
-        names = tuple(symbol_name(s) for s in q) + tuple(f"d{symbol_name(s)}/dt" for s in q)
-        out_fn = output_fn(outputs, sym, {}, lambda t, x, ui, p: sym.args(
-            t, x, np.zeros(0), ui, p))
-        return cls(names, n, tuple(map(str, params)), sym.input_names, (),
-                   tuple(outputs or {}), rhs, None, out_fn, None if constrained else mass)
+        recipe = dict(mass=None if constrained else "lagrange",
+                      names=[symbol_name(s) for s in q] + [f"d{symbol_name(s)}/dt" for s in q],
+                      n_q=n, n_kq=n, perm=[lq.index(s) for s in q],
+                      order=[lq.index(s) for s in q] + [n + lq.index(s) for s in q],
+                      dependent_names=[])
+        return _generated(recipe, sym, lagrange.mass_matrix_full, lagrange.forcing_full,
+                          sp.zeros(0, 1), [], outputs, {}, params)
+
+    @classmethod
+    def cached(cls, build: Callable[[], MechanicsModel], *, sources: Sequence, name: str
+               ) -> MechanicsModel:
+        """The model ``build()`` derives (with :meth:`from_kane` or :meth:`from_lagrange`),
+        kept on disk as generated code: a warm start neither derives nor imports sympy.
+
+        Parameters
+        ----------
+        build : callable
+            ``build() -> MechanicsModel``; runs only when the cache has no entry for the
+            sources (the first start, or after any of them changed).
+        sources : sequence of path
+            Every file the derivation depends on (its bytes enter the key, with the text of
+            this package's mechanics modules and the Python, sympy and numba versions).
+        name : str
+            An identifier naming the model in the cache folder.
+        """
+        from .mechanics_code import cached
+        return cached(build, sources, name)
+
+
+
+
+def _generated(recipe: dict, sym: Symbols, mass_full, forcing_full, cons, dep, outputs, kdmap,
+               params) -> MechanicsModel:
+    """Print the model's matrices as one generated module and assemble it
+    (:mod:`.mechanics_code`): the same code a cached model runs."""
+    import sympy as sp
+    from sympy.physics import mechanics as me
+
+    from .mechanics_code import assemble, source
+    mass_full, forcing_full = sym.convert(mass_full), sym.convert(forcing_full)
+    functions = {"mass_full": list(mass_full), "forcing_full": list(forcing_full)}
+    explicit_t = False
+    if dep:
+        a_expr = cons.jacobian(dep)
+        if set(dep) & me.find_dynamicsymbols(a_expr):
+            raise ValueError("velocity constraints are not linear in the dependent speeds")
+        a, b = sym.convert(a_expr), sym.convert(cons.xreplace(dict.fromkeys(dep, 0)))
+        functions.update(cons_a=list(a), cons_b=list(b))
+        explicit_t = sym.t in (a.free_symbols | b.free_symbols)
+    names = list(outputs or {})
+    if names:
+        exprs = sp.Matrix([me.msubs(sp.sympify(outputs[k]), kdmap) for k in names])
+        functions["outputs"] = list(sym.convert(exprs))
+    n_inputs = len(sym.inputs) * (2 if sym.rates_mode == "supplied" else 1)
+    recipe.update(n_full=mass_full.shape[0], n_input_args=n_inputs, n_dep=len(dep),
+                  explicit_t=explicit_t, param_names=[str(p) for p in params],
+                  input_names=list(sym.input_names), output_names=names)
+    return assemble(source(recipe, functions, sym.arg_list))

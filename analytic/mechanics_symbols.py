@@ -2,17 +2,13 @@
 
 :class:`Symbols` replaces the dynamic symbols of a ``sympy.physics.mechanics``
 derivation (coordinates, speeds, their time derivatives, inputs and input
-rates) by plain ones and fixes the argument layout of every lambdified
-function; :func:`kane_constraints` reads Kane's velocity constraints,
-:func:`dependent_solver` solves them numerically for the dependent speeds, and
-:func:`output_fn` evaluates named output expressions.  Nothing is solved or
-simplified symbolically.
+rates) by plain ones and fixes the argument layout of every generated
+function (:mod:`.mechanics_code`); :func:`kane_constraints` reads Kane's
+velocity constraints.  Nothing is solved or simplified symbolically.
 """
 from __future__ import annotations
 
-from collections.abc import Callable
 
-import numpy as np
 import sympy as sp
 from sympy.physics import mechanics as me
 
@@ -37,29 +33,6 @@ def kane_constraints(kane, dep, given, kdmap) -> sp.Matrix:
     if cons.shape[0] != len(dep):
         raise ValueError(f"{cons.shape[0]} velocity constraints for {len(dep)} dependent speeds")
     return cons
-
-
-def dependent_solver(cons: sp.Matrix, dep: list, sym: Symbols) -> Callable:
-    """``f(t, x, u_in, p)`` solving ``A u_dep = -b`` numerically from the constraints."""
-    if not dep:
-        return lambda t, x, u_in, p: np.zeros(0)
-    a_expr = cons.jacobian(dep)
-    if set(dep) & me.find_dynamicsymbols(a_expr):
-        raise ValueError("velocity constraints are not linear in the dependent speeds")
-    b_expr = cons.xreplace(dict.fromkeys(dep, 0))
-    a_fn, b_fn = sym.compile(a_expr), sym.compile(b_expr)
-    explicit_t = sym.t in (sym.convert(a_expr).free_symbols | sym.convert(b_expr).free_symbols)
-    zeros = np.zeros(len(dep))
-
-    def dependent(t, x, u_in, p):
-        if t is None:
-            if explicit_t:
-                raise ValueError("the velocity constraints depend on time: pass t")
-            t = 0.0                  # not used: the constraints do not contain time
-        args = sym.args(t, x, zeros, u_in, p)
-        return np.linalg.solve(a_fn(*args), -np.ravel(b_fn(*args)))
-
-    return dependent
 
 
 class Symbols:
@@ -106,24 +79,3 @@ class Symbols:
             raise ValueError(f"symbols not declared as q, u, inputs or params: "
                              f"{sorted(map(str, unknown))}")
         return expr
-
-    def compile(self, expr) -> Callable:
-        return sp.lambdify(self.arg_list, self.convert(expr), "numpy", cse=True)
-
-    def args(self, t, x, dep, u_in, p) -> list[float]:
-        n_inputs = len(self.inputs) * (2 if self.rates_mode == "supplied" else 1)
-        return [t, *x, *dep, *u_in[:n_inputs], *p]
-
-
-def output_fn(outputs, sym: Symbols, kdmap, make_args):
-    if not outputs:
-        return None
-    names = list(outputs)
-    exprs = sp.Matrix([me.msubs(sp.sympify(outputs[k]), kdmap) for k in names])
-    fn = sym.compile(exprs)
-
-    def out(t, x, u_in, p):
-        vals = np.ravel(fn(*make_args(t, x, u_in, p)))
-        return {k: float(v) for k, v in zip(names, vals)}
-
-    return out

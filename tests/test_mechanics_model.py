@@ -268,3 +268,45 @@ def test_turntable_example_obeys_the_closed_form():
         out = held.outputs(0.0, x, [om], p)
         assert abs(out["slip_x"]) < 1e-12 and abs(out["slip_y"]) < 1e-12
         assert out["quat_norm"] == pytest.approx(1.0, rel=1e-14)
+
+
+def test_a_cached_model_is_served_without_sympy_and_rebuilt_when_its_source_changes(tmp_path):
+    """MechanicsModel.cached: the first start derives (and stores generated code), the next
+    one in a fresh interpreter neither derives nor imports sympy and computes the same; an
+    edit of the source derives again."""
+    import subprocess
+    import sys
+    src = tmp_path / "pendulum_model.py"
+    src.write_text(
+        "import sympy as sp\nfrom sympy.physics import mechanics as me\n"
+        "from analytic.mechanics import MechanicsModel\n"
+        "def build():\n"
+        "    q, u = me.dynamicsymbols('q u')\n"
+        "    m, l, g = sp.symbols('m l g', positive=True)\n"
+        "    N = me.ReferenceFrame('N'); B = N.orientnew('B', 'Axis', (q, N.z))\n"
+        "    O = me.Point('O'); O.set_vel(N, 0); B.set_ang_vel(N, u * N.z)\n"
+        "    P = O.locatenew('P', l * B.x); P.v2pt_theory(O, N, B)\n"
+        "    kane = me.KanesMethod(N, [q], [u], kd_eqs=[q.diff() - u])\n"
+        "    kane.kanes_equations([me.Particle('p', P, m)], [(P, -m * g * N.y)])\n"
+        "    return MechanicsModel.from_kane(kane, [q], [u], [m, l, g])\n")
+    script = ("import sys, json\nsys.path.insert(0, {d!r})\n"
+              "from analytic.mechanics import MechanicsModel\n"
+              "built = []\n"
+              "def build():\n    import pendulum_model\n    built.append(1)\n    return pendulum_model.build()\n"
+              "m = MechanicsModel.cached(build, sources=[{s!r}], name='pendulum')\n"
+              "print(json.dumps([bool(built), 'sympy' in sys.modules, "
+              "list(m.rhs(0.0, [0.3, 0.1], [], [1.0, 0.5, 9.81]))]))\n").format(d=str(tmp_path), s=str(src))
+    env = {**__import__("os").environ, "CROSSVAL_CACHE_DIR": str(tmp_path / "cache")}
+
+    def start():
+        out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env)
+        assert out.returncode == 0, out.stderr
+        return json.loads(out.stdout)
+    import json
+    cold, warm = start(), start()
+    assert cold[0] and cold[1]                       # derived, with sympy
+    assert not warm[0] and not warm[1]               # served, sympy never imported
+    assert warm[2] == cold[2]                        # the same numbers
+    src.write_text(src.read_text().replace("-m * g * N.y", "-2 * m * g * N.y"))
+    edited = start()
+    assert edited[0] and edited[2] != cold[2]        # a changed derivation is derived again

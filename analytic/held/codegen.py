@@ -27,8 +27,6 @@ import sys
 from functools import cache
 from typing import TYPE_CHECKING, Sequence
 
-import numba
-
 from .abi import RHS_SIGNATURE_TEXT
 from .store import CacheEntry, cached
 
@@ -109,8 +107,10 @@ def rhs_source(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol],
 def environment_key() -> str:
     """Versions and generator source that every generated text depends on."""
     here = inspect.getsource(sys.modules[__name__])
-    sympy_version = importlib.metadata.version("sympy")   # = sympy.__version__, without the import
-    return (f"python {platform.python_version()} sympy {sympy_version} numba {numba.__version__}"
+    # the distributions' versions, without importing them (a warm start imports neither)
+    sympy_version = importlib.metadata.version("sympy")
+    numba_version = importlib.metadata.version("numba")
+    return (f"python {platform.python_version()} sympy {sympy_version} numba {numba_version}"
             f"\n{RHS_SIGNATURE_TEXT}\n{here}")
 
 

@@ -18,12 +18,20 @@ from crossval.core.signals import OpenLoop, Step
 from crossval.core.studies import ConvergenceSpec
 from crossval.systems import register
 
-from turntable_model import derive
-
 HERE = Path(__file__).resolve().parent
-d = derive()
-MODEL = MechanicsModel.from_kane(d.kane, d.q, d.u, d.params, d.inputs, outputs=d.outputs,
-                                 input_rates="held")
+
+
+def _derive() -> MechanicsModel:
+    """The Kane model of turntable_model.py as numeric code (runs on a cache miss only)."""
+    from turntable_model import derive
+    d = derive()
+    return MechanicsModel.from_kane(d.kane, d.q, d.u, d.params, d.inputs, outputs=d.outputs,
+                                    input_rates="held")
+
+
+# derived once, then read from the disk cache as generated code: a warm start does not import
+# sympy; any edit of turntable_model.py derives again
+MODEL = MechanicsModel.cached(_derive, sources=[HERE / "turntable_model.py"], name="turntable")
 OMEGA = 1.5            # rad/s, the table rate held over the run
 
 
