@@ -21,11 +21,18 @@ Conventions
   (:func:`numpy.linalg.solve`) at each call; nothing is solved or simplified
   symbolically here.
 * Time derivatives of inputs (they appear when a constraint depends on an
-  input) are handled by ``input_rates``: ``None`` refuses them, ``"held"``
-  sets them to zero (the zero-order-hold convention: an input is constant
-  between its sample instants, where the state may jump and is not modelled),
-  ``"supplied"`` appends the first derivatives to ``u_in`` (``u_in = [inputs,
-  d inputs/dt]``).
+  input: a table spinning at an input rate Omega) are handled by
+  ``input_rates``: ``None`` refuses them; ``"supplied"`` appends them to the
+  inputs (``u_in = [inputs, d inputs/dt]``, named ``dX/dt``; with
+  :class:`crossval.api.ModelSystem` they are computed from the scenario's law,
+  see :func:`crossval.core.signals.held_rates`, and drive no actuator);
+  ``"held"`` sets them to zero: it is the zero-order hold taken literally, an
+  input constant between its sample instants. ``"held"`` is exact for an input
+  that really is constant (a table at a set rate) and for an input that enters
+  only as a force; it is wrong for a constraint that moves at a changing rate:
+  the jumps of the held staircase at the sample instants act on the model as
+  impulses it never sees (the spinning-up table of ``examples/turntable``:
+  0.36 m off over 10 s with ``"held"``, 1.4e-4 m with ``"supplied"``).
 
 Holonomic configuration constraints are not enforced: every coordinate of
 ``kane.q`` is integrated; only the velocity constraints given to Kane (their

@@ -13,7 +13,10 @@ A researcher gives
 4. the maps between the two sides: ``to_mujoco(model, data, t, x, u, p)`` puts
    MuJoCo at an analytic state, ``observe_mujoco(model, data) -> dict`` and
    ``observe_model(t, x, u, p) -> dict`` give the compared observables under the
-   same names; ``inputs`` maps each model input to an actuator;
+   same names (``observe_mujoco`` sees ``data`` brought to its state by ``mj_forward``:
+   poses, contacts and constraint forces of that instant, not of the step before);
+   ``inputs`` maps each model input to its actuator, by name (a model input ``dX/dt``, the
+   rate of channel ``X``, drives none: it is computed from the law, :mod:`.api_inputs`);
 5. scenarios (:class:`~crossval.core.contract.Scenario` with ``initial`` the
    state as a mapping of state names) and tolerances, each with its reason.
 
@@ -132,6 +135,8 @@ class ModelSystem(System):
         missing = [p for p in self.model.param_names if p not in self.parameters]
         if missing:
             raise ValueError(f"{self.name}: no MJCF field given for parameter(s) {missing}")
+        from .api_inputs import check_wiring
+        check_wiring(self.name, self.model.input_names, self.inputs)
         self.animated_scenario = self.scenario_list[0].name if self.scenario_list else None
 
     def __hash__(self):
@@ -164,7 +169,14 @@ class ModelSystem(System):
                              f"are not state names ({', '.join(names)})")
         return np.array([float(scenario.initial.get(n, 0.0)) for n in names])
 
+    def wiring(self, scenario: Scenario):
+        """How ``scenario``'s law feeds the model's inputs and the twin's actuators, by name
+        (:mod:`crossval.api_inputs`); a UsageError naming both lists when they do not match."""
+        from .api_inputs import wiring
+        return wiring(self.name, self.model.input_names, self.inputs, scenario.law(), scenario.name)
+
     def sides(self, params, mjcfs, scenario, quick: bool = False):
+        self.wiring(scenario)                       # refused here, before any run
         n = scenario.periods
         return [Side("analytic", "analytic", partial(_analytic_side, self.name, params, scenario),
                      n * 1e-3),
@@ -262,6 +274,15 @@ def _premise(fn, label, runs):
     return value if isinstance(value, str) else float(value)
 
 
+def _refresh(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """Bring ``data``'s derived quantities (poses, contacts, constraint forces) to its state:
+    after ``mj_step`` they belong to the start of the step. The solver's warm start is kept,
+    so the simulation itself is unchanged."""
+    warm = data.qacc_warmstart.copy()
+    mujoco.mj_forward(model, data)
+    data.qacc_warmstart[:] = warm
+
+
 def _stack(samples: list[Mapping[str, Any]]) -> dict[str, np.ndarray]:
     return {k: np.array([s[k] for s in samples], float) for k in samples[0]}
 
@@ -269,11 +290,18 @@ def _stack(samples: list[Mapping[str, Any]]) -> dict[str, np.ndarray]:
 def _analytic(system: ModelSystem, params, scenario: Scenario) -> Trajectory:
     law = scenario.law()
     p = np.asarray(params, float)
-    law.reset()
+    wire = system.wiring(scenario)
+    if law.feedback:
+        zero = np.zeros(len(system.model.input_names))
+        law.reset()
 
-    def held(k, t, x):
-        obs = system.observe_model(t, x, np.zeros(len(law.names)), p) if law.feedback else {}
-        return law(k, t, obs)
+        def held(k, t, x):
+            return wire.model_inputs(law(k, t, system.observe_model(t, x, zero, p)))[0]
+    else:
+        values = wire.held(law, scenario.periods)
+
+        def held(k, t, x):
+            return values[k]
 
     try:
         states, inputs, meta = integrate_held(system.model.rhs, system.initial_state(scenario),
@@ -284,7 +312,7 @@ def _analytic(system: ModelSystem, params, scenario: Scenario) -> Trajectory:
     time_ = np.arange(len(states)) * scenario.hold_period
     u = np.vstack([inputs, inputs[-1:]])
     obs = _stack([system.observe_model(t, x, ui, p) for t, x, ui in zip(time_, states, u)])
-    return Trajectory("analytic", time_, obs, dict(zip(law.names, inputs.T)),
+    return Trajectory("analytic", time_, obs, dict(zip(system.model.input_names, inputs.T)),
                       {"state": states}, meta, dict(system.units))
 
 
@@ -294,9 +322,11 @@ def _twin(system: ModelSystem, params, model: mujoco.MjModel, path: Path,
     data = mujoco.MjData(model)
     x0 = system.initial_state(scenario)
     p = np.asarray(params, float)
+    wire = system.wiring(scenario)
     law.reset()
-    u0 = law(0, 0.0, {}) if not law.feedback else np.zeros(len(law.names))
-    system.to_mujoco(model, data, 0.0, x0, np.asarray(u0, float), p)
+    u0 = (wire.held(law, 1)[0] if not law.feedback else np.zeros(len(system.model.input_names)))
+    law.reset()
+    system.to_mujoco(model, data, 0.0, x0, u0, p)
     mujoco.mj_forward(model, data)
     actuators = [model.actuator(system.inputs[ch]).id for ch in law.names]
     nsub = steps_per_period(scenario.hold_period, model.opt.timestep, path)
@@ -315,6 +345,7 @@ def _twin(system: ModelSystem, params, model: mujoco.MjModel, path: Path,
         mujoco.mj_step(model, data, nstep=nsub)
         if k % 64 == 63:
             check_data(model, data, path)
+        _refresh(model, data)
     check_data(model, data, path)
     wall = time.perf_counter() - start
     signals = _stack(samples)

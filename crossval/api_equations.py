@@ -73,9 +73,9 @@ def _along(names, ref, n: int) -> list[Sample]:
             for i in evenly(len(states), n)]
 
 
-def _put(system, p, actuators, model, data, t, x, tau) -> None:
+def _put(system, p, actuators, columns, model, data, t, x, tau) -> None:
     system.to_mujoco(model, data, t, x, tau, p)
-    data.ctrl[actuators] = tau
+    data.ctrl[actuators] = tau[columns]
 
 
 def spec(system, params, mjcfs, refs) -> EquationSpec | None:
@@ -90,15 +90,26 @@ def spec(system, params, mjcfs, refs) -> EquationSpec | None:
     twins = []
     for i, path in enumerate(mjcfs):
         m = mujoco.MjModel.from_xml_path(str(path))
-        acts = [m.actuator(system.inputs[c]).id for c in names]
+        driven = [j for j, c in enumerate(names) if c in system.inputs]   # not the rate inputs
+        acts = [m.actuator(system.inputs[names[j]]).id for j in driven]
         devices = tuple(m.actuator(a).name for a in range(m.nu) if a not in acts)
         label = "mujoco" if i == 0 else f"mujoco_{Path(path).stem}"
-        twins.append(TwinMap(label, Path(path), partial(_put, system, p, acts),
+        twins.append(TwinMap(label, Path(path), partial(_put, system, p, acts, driven),
                              devices=devices))
     box = _Box(refs, model.n_q, names)
+    from .api_inputs import rate_of
+    pairs = [(names.index(rate_of(n)), j) for j, n in enumerate(names)
+             if rate_of(n) is not None and rate_of(n) in names]
+
+    def input_flow(tau):
+        out = np.zeros(len(names))
+        for i, j in pairs:
+            out[i] = tau[j]
+        return out
     mass = (lambda t, x, tau: model.mass_matrix(t, x, tau, p)) if model.has_mass_matrix else None
     em = EquationModel("analytic", speeds, units, tuple(range(model.n_q, len(model.state_names))),
                        names, lambda t, x, tau: model.rhs(t, x, tau, p), tuple(twins), box.draw,
                        partial(_along, names), mass_matrix=mass,
-                       description=f"{system.name}'s analytic model")
+                       description=f"{system.name}'s analytic model",
+                       input_flow=input_flow if pairs else None)
     return EquationSpec((em,), BOX)

@@ -110,3 +110,35 @@ def system(name: str, model: MechanicsModel, flip: bool = False) -> ModelSystem:
         observe_model=lambda t, x, u, p: {"x": float(x[0])}, scenario_list=[scenario],
         tolerances={"x": Tolerance(1e-6, "test")},
         units={"x_dot": "m/s", "theta_dot": "rad/s"})
+
+
+# -- two inputs, for the tests of inputs by name ---------------------------------------------
+MJCF_TWO = Path(__file__).resolve().parent / "data" / "cart_pole_two_inputs.xml"
+
+
+def _rhs_two(t, x, u, p):
+    f = forcing(None, t, x, u[:1], p)
+    f[1] += u[1]                                  # the hinge torque T [N m]
+    acc = np.linalg.solve(mass(None, t, x, u, p), f)
+    return np.array([x[2], x[3], acc[0], acc[1]])
+
+
+def two_input_model() -> MechanicsModel:
+    """The cart-pole driven by the cart force F [N] and the hinge torque T [N m], in that order."""
+    return MechanicsModel.from_function(_rhs_two, state_names=STATES, param_names=PARAM_NAMES,
+                                        input_names=("F", "T"), n_q=2,
+                                        mass_matrix=partial(mass, None))
+
+
+def two_input_system(name: str, law: dict, parameters=None, inputs=None, premises=()) -> ModelSystem:
+    scenario = Scenario("drive", 1.0, 0.01, partial(OpenLoop, law, 0.01), "push and twist",
+                        {"theta": 0.2})
+    return ModelSystem(
+        name=name, title=f"Cart-pole, two inputs ({name})", citation="test model", mjcf=MJCF_TWO,
+        model=two_input_model(), parameters=parameters or PARAMETERS,
+        inputs=inputs or {"F": "push", "T": "twist"}, to_mujoco=to_mujoco,
+        observe_mujoco=lambda m, d: {"x": float(d.qpos[0]), "theta": float(d.qpos[1])},
+        observe_model=lambda t, x, u, p: {"x": float(x[0]), "theta": float(x[1])},
+        scenario_list=[scenario], tolerances={"x": Tolerance(1e-6, "test"),
+                                              "theta": Tolerance(1e-6, "test")},
+        premise_list=list(premises))

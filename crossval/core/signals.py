@@ -64,6 +64,13 @@ class RaisedCosinePulse:
             return 0.5 * self.peak * (1.0 - math.cos(2.0 * math.pi * t / self.duration))
         return 0.0
 
+    def rate(self, t: float) -> float:
+        """du/dt [unit/s]."""
+        if 0.0 <= t <= self.duration:
+            w = 2.0 * math.pi / self.duration
+            return 0.5 * self.peak * w * math.sin(w * t)
+        return 0.0
+
 
 @dataclass(frozen=True)
 class SineSquaredPulse:
@@ -80,6 +87,12 @@ class SineSquaredPulse:
         s = (t - self.start) / self.width
         return self.amplitude * math.sin(math.pi * s) ** 2 if 0.0 <= s < 1.0 else 0.0
 
+    def rate(self, t: float) -> float:
+        """du/dt [unit/s]."""
+        s = (t - self.start) / self.width
+        return (self.amplitude * math.pi / self.width * math.sin(2.0 * math.pi * s)
+                if 0.0 <= s < 1.0 else 0.0)
+
 
 @dataclass(frozen=True)
 class SinePulse:
@@ -90,6 +103,11 @@ class SinePulse:
 
     def __call__(self, t: float) -> float:
         return self.amplitude * math.sin(2.0 * math.pi * t / self.duration) if 0.0 <= t < self.duration else 0.0
+
+    def rate(self, t: float) -> float:
+        """du/dt [unit/s]."""
+        w = 2.0 * math.pi / self.duration
+        return self.amplitude * w * math.cos(w * t) if 0.0 <= t < self.duration else 0.0
 
 
 @dataclass(frozen=True)
@@ -102,12 +120,36 @@ class Step:
     def __call__(self, t: float) -> float:
         return self.amplitude if t >= self.start else 0.0
 
+    def rate(self, t: float) -> float:
+        """du/dt: zero (a step at a sample instant is a jump between held values, not a rate)."""
+        return 0.0
+
+
+@dataclass(frozen=True)
+class Ramp:
+    """``u(t) = initial + slope (t - start)`` on ``[start, end]``, constant outside (continuous)."""
+
+    slope: float             # unit/s
+    start: float = 0.0       # s
+    end: float = math.inf    # s
+    initial: float = 0.0
+
+    def __call__(self, t: float) -> float:
+        return self.initial + self.slope * (min(max(t, self.start), self.end) - self.start)
+
+    def rate(self, t: float) -> float:
+        """du/dt [unit/s]."""
+        return self.slope if self.start <= t < self.end else 0.0
+
 
 @dataclass(frozen=True)
 class Zero:
     """``u(t) = 0``."""
 
     def __call__(self, t: float) -> float:
+        return 0.0
+
+    def rate(self, t: float) -> float:
         return 0.0
 
 
@@ -155,6 +197,23 @@ def held_samples(law: InputLaw, n: int) -> np.ndarray:
     return np.array([law(k, k * law.period, {}) for k in range(n)], float).reshape(n, len(law.names))
 
 
+def held_rates(law: InputLaw, n: int) -> np.ndarray:
+    """The ``(n, channels)`` time derivatives that go with :func:`held_samples`: what a model
+    that needs its inputs' rates (``input_rates="supplied"``) is given over each period.
+
+    An open-loop law's channel gives its signal's ``rate(t)`` at the period's sample instant
+    (the midpoint); a :class:`Held` law (a user's file) the jump into each period spread over
+    it, ``(v_k - v_k-1) / Ts`` (0 in the first period: both sides start at ``v_0``).  A feedback
+    law, or a signal without ``rate``, has none (ValueError naming the channel).
+    """
+    rates = getattr(law, "rates", None)
+    if law.feedback or rates is None:
+        raise ValueError(f"the law {type(law).__name__} gives no input rates (a feedback law "
+                         "cannot: feed its rates as ordinary inputs)")
+    law.reset()
+    return np.asarray(rates(n), float).reshape(n, len(law.names))
+
+
 @dataclass
 class OpenLoop:
     """Open-loop law: each channel's signal sampled at the middle of each hold period."""
@@ -173,6 +232,16 @@ class OpenLoop:
     def __call__(self, k: int, t: float, observation: Mapping[str, float]) -> np.ndarray:
         tm = midpoint(k, self.period)
         return np.array([float(s(tm)) for s in self.channels.values()])
+
+    def rates(self, n: int) -> np.ndarray:
+        """The ``(n, channels)`` rates ``signal.rate(t)`` at the periods' sample instants."""
+        missing = [k for k, sig in self.channels.items() if not callable(getattr(sig, "rate", None))]
+        if missing:
+            raise ValueError(f"channel {missing[0]!r}: its signal has no rate(t), which a model "
+                             "fed its inputs' rates needs")
+        times = [midpoint(k, self.period) for k in range(n)]
+        return np.array([[float(sig.rate(tm)) for sig in self.channels.values()] for tm in times],
+                        float).reshape(n, len(self.channels))
 
     def samples(self, n: int) -> np.ndarray:
         """The ``(n, channels)`` values of periods ``0 .. n-1``, equal to ``n`` calls (no array per call).
@@ -304,3 +373,10 @@ class Held:
 
     def __call__(self, k: int, t: float, observation: Mapping[str, float]) -> np.ndarray:
         return self.values[k].copy()
+
+    def rates(self, n: int) -> np.ndarray:
+        """The jump into each period spread over it, ``(v_k - v_k-1) / Ts`` (:func:`held_rates`)."""
+        v = self.values[:n]
+        out = np.zeros_like(v)
+        out[1:] = np.diff(v, axis=0) / self.period
+        return out

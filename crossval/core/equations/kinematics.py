@@ -178,8 +178,7 @@ class KinematicProbe:
         v = np.empty(m.nv)
 
         def rates(s):
-            ts, xs = probe.flow(t, x, tau, xdot, s)
-            probe.put(ts, xs, tau)
+            probe.put(*probe.flow(t, x, tau, xdot, s))
             mujoco.mj_differentiatePos(m, v, 1.0, p0, probe.d.qpos)
             return v.copy()
         dq, bound, _ = stencil.best_step(rates, steps)

@@ -189,12 +189,15 @@ class TwinProbe:
         self._jac_key, self._jac = key, J
         return J
 
-    def flow(self, t, x, tau, xdot, s) -> tuple[float, np.ndarray]:
-        """Time and state after ``s`` seconds along the flow at held speeds (first order in
-        the coordinates: enough for a first derivative)."""
+    def flow(self, t, x, tau, xdot, s) -> tuple[float, np.ndarray, np.ndarray]:
+        """Time, state and inputs after ``s`` seconds along the flow at held speeds (first order
+        in the coordinates: enough for a first derivative); inputs held, or moved along their
+        own rates where the model has them (``input_flow``)."""
         model = self.model
+        if model.input_flow is not None:
+            tau = np.asarray(tau, float) + s * np.asarray(model.input_flow(tau), float)
         return t + s, model.set_speeds(np.asarray(x, float) + s * np.asarray(xdot, float),
-                                       model.speeds_of(x))
+                                       model.speeds_of(x)), tau
 
     def drift(self, t, x, tau, xdot, steps) -> tuple[np.ndarray, np.ndarray, float]:
         """``(a0, bound, step)``: ``d qvel/dt`` along the flow at held speeds and inputs."""
@@ -203,8 +206,7 @@ class TwinProbe:
             return a0, np.zeros_like(a0), 0.0
 
         def qvel_at(s):
-            ts, xs = self.flow(t, x, tau, xdot, s)
-            return self.qvel(ts, xs, tau)
+            return self.qvel(*self.flow(t, x, tau, xdot, s))
         return stencil.best_step(qvel_at, steps)
 
     # -- MuJoCo's terms ---------------------------------------------------------------------

@@ -171,6 +171,10 @@ class EquationModel:
         One line: what the model is.
     equation_notes : mapping, optional
         A short gloss per speed, e.g. ``{"theta_1": "ball absolute angle"}``.
+    input_flow : callable, optional
+        ``input_flow(tau) -> dtau/dt`` where inputs carry their own rates (a model input
+        ``dX/dt`` is the rate of input ``X``): the map's velocity-product term then follows the
+        inputs along the flow too; default: inputs held.
     family : str, optional
         Models of one family are drawn at the same physical states (their ``draw`` consumes
         the seeded generator the same way) and are checked together, sharing MuJoCo's
@@ -192,6 +196,7 @@ class EquationModel:
     description: str = ""
     equation_notes: dict = field(default_factory=dict)
     family: str | None = None
+    input_flow: Callable[[np.ndarray], np.ndarray] | None = None
 
     def __post_init__(self):
         n = len(self.speeds)

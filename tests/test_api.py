@@ -1,0 +1,115 @@
+"""The public API (``crossval.api.ModelSystem``) as a user meets it: inputs by name, rates fed
+from the law, observers that see fresh data, parameters by name, premises that say where.
+
+Each test here would have caught a plausible mistake in the core or the API (the mutation
+test of the project's history: parameters read in the map's order, actuators looked up by
+position, CSV columns taken by position, a premise's "left at" note dropped).
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crossval.api import ModelSystem, Premise
+from crossval.core import Tolerance, UsageError
+from crossval.core.harness import run
+from crossval.core.inputs import with_input
+from crossval.core.signals import Ramp, SinePulse, Step, held_rates, OpenLoop
+from crossval.systems import register
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import cart_pole  # noqa: E402
+
+LAW = {"F": Step(0.5), "T": SinePulse(0.05, 0.5)}
+
+
+def _records(system, **kw):
+    register(system)
+    return {r.metric: r.value for r in run(system, jobs=1, checks=False, **kw).records}
+
+
+def test_law_channels_go_by_name_not_by_position():
+    """Channels listed in another order than the model's inputs give the same result, and the
+    twin drives its actuators by name (a dummy actuator comes first in the file)."""
+    a = _records(cart_pole.two_input_system("two_ab", LAW))
+    b = _records(cart_pole.two_input_system("two_ba", dict(reversed(list(LAW.items())))))
+    assert a == b
+    assert a["x_max_abs"] < 1e-6 and a["theta_max_abs"] < 1e-6
+
+
+def test_a_misspelt_channel_is_refused_before_any_run():
+    system = register(cart_pole.two_input_system("two_typo", {"F": Step(0.5), "Tq": Step(0.1)}))
+    with pytest.raises(UsageError, match=r"\['F', 'Tq'\].*\['F', 'T'\].*unknown \['Tq'\].*missing \['T'\]"):
+        run(system, jobs=1, checks=False)
+
+
+def test_two_channels_on_one_actuator_are_refused_at_registration():
+    with pytest.raises(ValueError, match="'push' is given two channels"):
+        cart_pole.two_input_system("two_twice", LAW, inputs={"F": "push", "T": "push"})
+    with pytest.raises(ValueError, match="model's inputs are"):
+        cart_pole.two_input_system("two_unknown", LAW, inputs={"F": "push", "Q": "twist"})
+
+
+def test_parameters_are_read_by_name_whatever_the_map_order():
+    reordered = dict(reversed(list(cart_pole.PARAMETERS.items())))
+    a = cart_pole.two_input_system("two_p1", LAW)
+    b = cart_pole.two_input_system("two_p2", LAW, parameters=reordered)
+    pa, pb = a.load(a.mjcf), b.load(b.mjcf)
+    assert pa == pb
+    assert dict(zip(a.model.param_names, pa))["lz"] == -0.35
+    assert _records(b) == _records(a)
+
+
+def test_csv_columns_go_by_name_not_by_position():
+    system = register(cart_pole.two_input_system("two_csv", LAW))
+    sc = system.scenario_list[0]
+    times = np.arange(0, sc.t_final, sc.hold_period)
+    F, T = 0.5 * np.ones_like(times), 0.05 * np.sin(times)
+    forward = lambda s: with_input(s, times, np.c_[F, T], ["F", "T"], system.actuator_channels)   # noqa: E731
+    backward = lambda s: with_input(s, times, np.c_[T, F], ["twist", "push"], system.actuator_channels)  # noqa: E731
+    a = {r.metric: r.value for r in run(system, jobs=1, checks=False, law=forward).records}
+    b = {r.metric: r.value for r in run(system, jobs=1, checks=False, law=backward).records}
+    assert a == b
+
+
+def test_a_failed_premise_says_where_it_was_left():
+    premise = Premise("x_max_m", lambda tr: float(np.max(np.abs(tr["x"]))),
+                      Tolerance(1e-4, "a premise this push must leave"),
+                      lambda tr: f"t = {tr.time[np.argmax(np.abs(tr['x']) > 1e-4)]:.3g} s")
+    system = register(cart_pole.two_input_system("two_premise", LAW, premises=[premise]))
+    rec = next(r for r in run(system, jobs=1, checks=False).records if r.premise)
+    assert rec.verdict == "outside" and "left at t = " in rec.note
+
+
+def test_a_rate_input_is_fed_from_the_law():
+    """A model input dX/dt drives no actuator: it is the rate of X's signal (the Ramp's slope
+    at each period's sample instant; a held file's jump spread over the period)."""
+    law = OpenLoop({"Omega": Ramp(0.2, 0.0, 0.05, 1.0)}, 0.01)
+    assert np.allclose(held_rates(law, 8)[:, 0], [0.2] * 5 + [0.0] * 3)
+    from crossval.core.signals import Held
+    held = Held(("Omega",), np.array([[1.0], [1.5], [1.5], [2.5]]), 0.5)
+    assert np.allclose(held_rates(held, 4)[:, 0], [0.0, 1.0, 0.0, 2.0])
+    with pytest.raises(ValueError, match="no rate"):
+        held_rates(OpenLoop({"Omega": lambda t: t}, 0.01), 3)
+
+
+def test_observers_see_the_state_they_are_given():
+    """The turntable's slip premise measures the contact's slip, which does not depend on the
+    ball's spin about the normal (with stale data it was the spin times the step's drift)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples" / "turntable"))
+    from dataclasses import replace
+
+    import turntable_system as ts
+    from crossval.api import _twin
+    from crossval.core.mjcf import load_model
+    p = ts.SYSTEM.load(ts.SYSTEM.mjcf)
+    slips = []
+    for spin in (0.0, 2.0, 6.0):
+        sc = replace(ts.ORBIT, initial={**ts.ORBIT.initial, "omega_z": spin}, t_final=0.5)
+        slips.append(np.nanmax(_twin(ts.SYSTEM, p, load_model(ts.SYSTEM.mjcf), ts.SYSTEM.mjcf,
+                                     sc)["slip_speed"]))
+    assert max(slips) - min(slips) <= 1e-3 * max(slips)
+    assert 1e-6 < slips[0] < 1e-3
