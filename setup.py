@@ -10,5 +10,6 @@ setup(
     packages=find_packages(include=["analytic", "analytic.*", "crossval", "crossval.*"])
     + ["crossval_models"],
     package_dir={"crossval_models": "models_xml"},
-    package_data={"crossval_models": ["*.xml", "variants/*.xml"]},
+    package_data={"crossval_models": ["*.xml", "variants/*.xml"],
+                  "crossval": ["templates/robot/*.tmpl"]},
 )

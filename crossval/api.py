@@ -126,11 +126,16 @@ class ModelSystem(System):
     #: markdown the user adds to the report section (e.g. what limits the agreement)
     notes: str = ""
     sweep_aliases: Mapping[str, Callable] = field(default_factory=dict)
+    #: how an MJCF file is recognised as this system's (``{"body": (...), "actuator": (...),
+    #: "text": (...)}``; default: the actuators of ``inputs``): two systems on one mechanism
+    #: tell their files apart by a name one of them requires (:func:`crossval.systems.recognise`)
+    required_names: Mapping[str, tuple[str, ...]] | None = None
 
     def __post_init__(self):
         self.mjcf = Path(self.mjcf)
         self.models = (str(self.mjcf),)
-        self.required_names = {"body": (), "actuator": tuple(self.inputs.values())}
+        if self.required_names is None:
+            self.required_names = {"body": (), "actuator": tuple(self.inputs.values())}
         self.actuator_channels = {a: ch for ch, a in self.inputs.items()}
         missing = [p for p in self.model.param_names if p not in self.parameters]
         if missing:
@@ -356,3 +361,29 @@ def _twin(system: ModelSystem, params, model: mujoco.MjModel, path: Path,
                       dict(zip(law.names, np.array(inputs).T)), diag,
                       {"wall_s": wall, "timestep": model.opt.timestep,
                        "steps": scenario.periods * nsub}, dict(system.units))
+
+
+# -- the public API in one place: every name a user imports (docs/api.md) ------------------------
+from .core.errors import OutsideAnalyticModel, UsageError  # noqa: E402
+from .core.harness import RunResult, run  # noqa: E402
+from .core.records import CaseRecord, judge  # noqa: E402
+from .core.signals import (DiscretePI, Held, MinimumJerk, OpenLoop, PDTracking,  # noqa: E402
+                           RaisedCosinePulse, Ramp, SinePulse, SineSquaredPulse, Step, Zero)
+from .core.equations import EquationReport  # noqa: E402
+from .systems import register  # noqa: E402
+from .testing import assert_agrees, assert_equations_agree, check_conformance  # noqa: E402
+
+__all__ = [
+    # models and systems
+    "MechanicsModel", "ModelSystem", "Premise", "register", "read_field",
+    # scenarios and their input laws (one law feeds both sides under a zero-order hold)
+    "Scenario", "OpenLoop", "Held", "DiscretePI", "PDTracking", "Step", "Ramp",
+    "RaisedCosinePulse", "SinePulse", "SineSquaredPulse", "Zero", "MinimumJerk",
+    # tolerances, records, results
+    "Tolerance", "judge", "CaseRecord", "Trajectory", "RunResult", "run", "EquationReport",
+    "ConvergenceSpec",
+    # errors (exit 2 and 3)
+    "ModelError", "OutsideAnalyticModel", "SimulationError", "UsageError",
+    # tests
+    "assert_agrees", "assert_equations_agree", "check_conformance",
+]

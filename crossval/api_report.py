@@ -56,7 +56,9 @@ def section(system, result) -> SectionText:
         points, orders = result.studies["convergence"]
         lines += ["", "### Convergence in the MuJoCo timestep", "",
                   "| integrator | dt [s] | error | device |", "|---|---|---|---|"]
-        lines += [f"| {p.integrator} | {p.timestep:g} | {p.error:.3e} | {p.device:.3e} |" for p in points]
+        lines += [f"| {p.integrator} | {p.timestep:g} | {p.error:.3e} | "
+                  f"{p.device:.3e} |" if np.isfinite(p.device) else
+                  f"| {p.integrator} | {p.timestep:g} | {p.error:.3e} | - |" for p in points]
         lines += ["", "Observed order: " + ", ".join(f"{k} {v:.2f}" for k, v in orders.items()) + "."]
     lines += _equations_beside_trajectories(result)
     if system.notes:

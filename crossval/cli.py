@@ -123,6 +123,13 @@ def main(argv: list[str] | None = None) -> int:
             return cache_command.run(args)
         if args.command == "equations":
             return _equations(args, progress)
+        if args.command == "new":
+            from .new_robot import new
+            out = args.out if args.out is not None else Path(args.name)
+            written = new(args.name, out)
+            print(f"wrote {len(written)} files into {out}: " + ", ".join(p.name for p in written))
+            print(f"next: cd {out} && crossval --systems {args.name}_system.py run {args.name}")
+            return 0
         return _run(args, progress)
     except OutsideAnalyticModel as exc:
         progress.close()
@@ -181,7 +188,7 @@ def _run(args, progress) -> int:
         check_writable_file(args.json)
     records = run(system, [args.model] if args.model else None,
                   [args.scenario] if args.scenario else None, jobs=jobs,
-                  quick=args.quick, law=law, progress=progress).records
+                  quick=args.quick, law=law, progress=progress, studies=args.study).records
     progress.close()
     print(_table(records))
     if args.json:

@@ -12,6 +12,7 @@ from .systems import names
 
 EPILOG = """\
 your own robot (see the README, "Validate your own model"):
+  crossval new my_robot --out my_robot              a runnable skeleton to start from
   crossval --systems my_robot_system.py run my_robot
   crossval --systems my_robot_system.py report --out report
 
@@ -69,6 +70,18 @@ def build_parser() -> argparse.ArgumentParser:
     _equations_parser(sub)
     _sweep_parser(sub)
     _animate_parser(sub)
+    n = sub.add_parser("new", help="write a runnable skeleton of your own robot to start from",
+                       description="Write the skeleton of a robot of your own into DIR: a sympy "
+                                   "model (Kane's method), its MJCF, the wiring through the public "
+                                   "API, a pytest file and a README of the steps. It runs as it "
+                                   "is (a motor-driven pendulum); replace the pendulum step by "
+                                   "step. DIR must be new or empty.",
+                       formatter_class=argparse.RawDescriptionHelpFormatter,
+                       epilog="example:\n  crossval new my_robot --out my_robot\n"
+                              "  cd my_robot && crossval --systems my_robot_system.py run my_robot")
+    n.add_argument("name", help="the robot's name: a lower-case identifier, e.g. my_robot")
+    n.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="the folder to write (default: ./NAME)")
     sub.add_parser("models", help="list the bundled MJCF files (copy one to study a variant)",
                    description="List every system's bundled MJCF files and the shipped variants, "
                                "with their paths.")
@@ -92,6 +105,9 @@ def _run_parser(sub) -> None:
     q.add_argument("--quick", action="store_true",
                    help="the variant/sweep mode: fewer analytic sides (e.g. one formulation), "
                         "same thresholds")
+    q.add_argument("--study", action="store_true",
+                   help="also run the system's long studies (the convergence in the MuJoCo "
+                        "timestep) and print their records")
     q.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the case records")
     q.add_argument("--jobs", type=int, default=None,
                    help="processes (default: all cores; the results are the same for any number)")

@@ -113,3 +113,35 @@ def test_observers_see_the_state_they_are_given():
                                      sc)["slip_speed"]))
     assert max(slips) - min(slips) <= 1e-3 * max(slips)
     assert 1e-6 < slips[0] < 1e-3
+
+
+def test_two_systems_on_one_mechanism_tell_their_files_apart():
+    """The ramped table requires a name the turntable's files lack: each file is recognised as
+    its own system's (the one whose requirements include the other's wins)."""
+    root = Path(__file__).resolve().parents[1] / "examples" / "turntable"
+    sys.path.insert(0, str(root))
+    import ramped_table_system  # noqa: F401
+    import turntable_system  # noqa: F401
+    from crossval.systems import recognise
+    assert recognise(root / "variants" / "heavy_ball.xml") == "turntable"
+    assert recognise(root / "turntable.xml") == "turntable"
+    assert recognise(root / "ramped_table.xml") == "ramped_table"
+
+
+def test_a_skeleton_robot_runs_untouched(tmp_path):
+    """``crossval new``: the skeleton's run exits 0 and its own tests pass, untouched."""
+    import subprocess
+    out = subprocess.run([sys.executable, "-m", "crossval.cli", "new", "my_robot", "--out",
+                          str(tmp_path / "my_robot")], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    folder = tmp_path / "my_robot"
+    run_ = subprocess.run([sys.executable, "-m", "crossval.cli", "--systems",
+                           "my_robot_system.py", "run", "my_robot", "--jobs", "1"], cwd=folder,
+                          capture_output=True, text=True)
+    assert run_.returncode == 0, run_.stdout + run_.stderr
+    test = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "."],
+                          cwd=folder, capture_output=True, text=True)
+    assert test.returncode == 0, test.stdout + test.stderr
+    again = subprocess.run([sys.executable, "-m", "crossval.cli", "new", "my_robot", "--out",
+                            str(folder)], capture_output=True, text=True)
+    assert again.returncode == 2 and "not an empty folder" in again.stderr

@@ -20,8 +20,13 @@ def model_path(name: str) -> Path:
 
 
 def display_path(path: str | Path) -> str:
-    """A path as shown in reports: relative to the models folder's parent when inside it."""
-    try:
-        return str(Path(path).resolve().relative_to(models_dir().parent))
-    except ValueError:
-        return str(path)
+    """A path as shown in reports: relative to the models folder's parent when inside it, else
+    to the working folder when inside it, else the file's name with its folder's (a report
+    never shows a machine's absolute path)."""
+    p = Path(path).resolve()
+    for base in (models_dir().parent, Path.cwd().resolve()):
+        try:
+            return str(p.relative_to(base))
+        except ValueError:
+            pass
+    return str(Path(p.parent.name) / p.name)

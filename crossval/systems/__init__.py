@@ -72,22 +72,37 @@ def get_system(name: str) -> System:
     raise UsageError(f"unknown system {name!r}; known: {', '.join(names())}")
 
 
-def recognise(path) -> str:
-    """The system an MJCF file belongs to, from its required body and actuator names.
+#: the kinds of named MJCF elements a system's ``required_names`` may list
+NAMED_KINDS = ("body", "actuator", "joint", "geom", "site", "sensor", "equality", "tendon",
+               "text", "numeric")
 
-    Raises :class:`~crossval.core.errors.ModelError` naming the file when no system,
-    or more than one, matches.
+
+def required_set(system: System) -> frozenset:
+    """A system's required names as a set of ``(kind, name)``."""
+    return frozenset((k, n) for k, ns in system.required_names.items() for n in ns)
+
+
+def recognise(path) -> str:
+    """The system an MJCF file belongs to, from the names each system requires.
+
+    Of the systems whose required names the file has, the one whose requirements include
+    all the others' is chosen (two systems on one mechanism: the one that requires a name
+    more); raises :class:`~crossval.core.errors.ModelError` naming the file when no system
+    matches, or several with none more specific.
     """
     import mujoco
 
     from crossval.core.mjcf import load_model
 
     model = load_model(path)
-    objs = {"body": mujoco.mjtObj.mjOBJ_BODY, "actuator": mujoco.mjtObj.mjOBJ_ACTUATOR,
-            "joint": mujoco.mjtObj.mjOBJ_JOINT, "geom": mujoco.mjtObj.mjOBJ_GEOM}
+    objs = {k: getattr(mujoco.mjtObj, f"mjOBJ_{k.upper()}") for k in NAMED_KINDS}
     hits, closest = [], []
     for name in names():
         req = get_system(name).required_names
+        unknown = [k for k in req if k not in objs]
+        if unknown:
+            raise UsageError(f"system {name}: required_names kind {unknown[0]!r} is not one of "
+                             f"{', '.join(NAMED_KINDS)}")
         missing = [f"{k} '{n}'" for k, ns in req.items() for n in ns
                    if mujoco.mj_name2id(model, objs[k], n) < 0]
         (closest if missing else hits).append((name, missing))
@@ -97,4 +112,9 @@ def recognise(path) -> str:
         near = min(closest, key=lambda c: len(c[1]))
         raise ModelError(path, "not recognised as any system; closest is "
                          f"{near[0]}, which needs {', '.join(near[1])}")
-    raise ModelError(path, f"matches several systems: {[h[0] for h in hits]}")
+    sets = {h[0]: required_set(get_system(h[0])) for h in hits}
+    widest = [n for n, s in sets.items() if all(s >= other for other in sets.values())]
+    if len(widest) == 1:
+        return widest[0]
+    raise ModelError(path, f"matches several systems: {[h[0] for h in hits]} (none requires a "
+                     "name the others do not: give one of them required_names)")

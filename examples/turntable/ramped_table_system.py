@@ -26,11 +26,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from analytic.mechanics import MechanicsModel  # noqa: E402
-from crossval.api import ModelSystem  # noqa: E402
-from crossval.core import Scenario, Tolerance  # noqa: E402
-from crossval.core.signals import OpenLoop, Ramp  # noqa: E402
-from crossval.systems import register  # noqa: E402
+from crossval.api import (MechanicsModel, ModelSystem, OpenLoop, Ramp, Scenario,  # noqa: E402
+                          Tolerance, register)
 
 import turntable_system as base  # noqa: E402
 
@@ -68,6 +65,8 @@ def to_mujoco(model, data, t, x, u, p):
 
 SYSTEM = register(replace(
     base.SYSTEM, name="ramped_table", title="Ball on a spinning-up turntable (a moving constraint)",
+    mjcf=HERE / "ramped_table.xml",
+    required_names={"actuator": ("table_motor",), "text": ("ramped_table",)},
     model=MODEL, to_mujoco=to_mujoco, scenario_list=[RAMP], tolerances={"centre_xy": AIM},
     closed_form=None, convergence=None,
     notes="The table's rate changes: the model is fed its rate and its angular acceleration "

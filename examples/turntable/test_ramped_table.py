@@ -10,10 +10,7 @@ from __future__ import annotations
 from dataclasses import replace
 from functools import partial
 
-from analytic.mechanics import MechanicsModel
-from crossval.core.harness import run
-from crossval.systems import register
-from crossval.testing import assert_agrees
+from crossval.api import MechanicsModel, assert_agrees, register, run
 
 import ramped_table_system as rt
 

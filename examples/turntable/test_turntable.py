@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from crossval.testing import assert_agrees, assert_equations_agree, check_conformance
+from crossval.api import assert_agrees, assert_equations_agree, check_conformance, run
 
 import turntable_system as ts
 
@@ -49,7 +49,6 @@ def test_a_sliding_ball_is_outside_the_model_not_a_disagreement(tmp_path):
         spec.geom(g).friction = [1e-4, 0.0, 0.0]
     path = tmp_path / "slippery.xml"
     path.write_text(spec.to_xml())
-    from crossval.core.harness import run
     result = run(ts.SYSTEM, [path], checks=False)
     assert result.outside and {r.metric for r in result.outside} & {"slip_speed_max_m_s",
                                                                      "friction_use_max"}
