@@ -68,8 +68,7 @@ def assemble(text: str, origin: str = "<generated model>"):
                 raise ValueError("the velocity constraints depend on time: pass t")
             t = 0.0
         a = args(t, x, zeros, u_in, p)
-        A = np.array(ns["cons_a"](*a), float).reshape(n_dep, n_dep)
-        return np.linalg.solve(A, -np.array(ns["cons_b"](*a), float))
+        return _solve_small(ns["cons_a"](*a), ns["cons_b"](*a), n_dep)
 
     dep_fn = dependent if n_dep else (lambda t, x, u_in, p: zeros)
 
@@ -111,6 +110,17 @@ def assemble(text: str, origin: str = "<generated model>"):
                           tuple(R["input_names"]), tuple(R["dependent_names"]),
                           tuple(R["output_names"]), rhs, dependent if n_dep else None, out_fn,
                           mass, text)
+
+
+def _solve_small(A: tuple, b: tuple, n: int) -> np.ndarray:
+    """``A x = -b`` for a flat row-major ``A`` (n x n): written out for n <= 2 (the dependent
+    speeds of a rolling constraint; numpy's solve costs more than the arithmetic there)."""
+    if n == 1:
+        return np.array([-b[0] / A[0]])
+    if n == 2:
+        det = A[0] * A[3] - A[1] * A[2]
+        return np.array([(-b[0] * A[3] + b[1] * A[1]) / det, (-b[1] * A[0] + b[0] * A[2]) / det])
+    return np.linalg.solve(np.array(A, float).reshape(n, n), -np.array(b, float))
 
 
 def key_source(name: str, sources: Sequence[str | Path]) -> str:

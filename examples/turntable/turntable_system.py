@@ -53,16 +53,19 @@ def _settled_penetration(model) -> float:
 
 def to_mujoco(model, data, t, x, u, p):
     """Put MuJoCo at the analytic state x: table at rate Omega (angle Omega t), ball rolling."""
-    qa, va = model.joint("ball_free").qposadr[0], model.joint("ball_free").dofadr[0]
-    hinge = model.joint("table_hinge")
-    w = np.r_[MODEL.dependent_speeds(x, u, p), x[8]]                 # omega_x, omega_y, omega_z
+    qa, va = model.jnt_qposadr[model.joint("ball_free").id], model.jnt_dofadr[model.joint("ball_free").id]
+    hinge = model.joint("table_hinge").id
+    w = np.empty(3)
+    w[:2], w[2] = MODEL.dependent_speeds(x, u, p), x[8]           # omega_x, omega_y, omega_z
     quat = x[2:6] / np.linalg.norm(x[2:6])
     rot = np.empty(9)
     mujoco.mju_quat2Mat(rot, quat)
-    data.qpos[hinge.qposadr[0]] = u[0] * t
-    data.qvel[hinge.dofadr[0]] = data.ctrl[model.actuator("table_motor").id] = u[0]
-    data.qpos[qa:qa + 7] = [x[0], x[1], p[1] - _penetration(model), *quat]
-    data.qvel[va:va + 6] = [x[6], x[7], 0.0, *(rot.reshape(3, 3).T @ w)]   # angular: body frame
+    data.qpos[model.jnt_qposadr[hinge]] = u[0] * t
+    data.qvel[model.jnt_dofadr[hinge]] = data.ctrl[model.actuator("table_motor").id] = u[0]
+    data.qpos[qa:qa + 3] = x[0], x[1], p[1] - _penetration(model)
+    data.qpos[qa + 3:qa + 7] = quat
+    data.qvel[va:va + 3] = x[6], x[7], 0.0
+    data.qvel[va + 3:va + 6] = rot.reshape(3, 3).T @ w                # angular: body frame
 
 
 def observe_mujoco(model, data):
