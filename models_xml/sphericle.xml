@@ -61,9 +61,11 @@
       drive_turn:    ctrl = u_tau [N m], gear (0, 0, 1):   positive = turn left (+z_cart)
     Wheel motor mapping (not simulated separately): with wheel torques
     tau_R, tau_L, u_f = (tau_R + tau_L)/r_w and u_tau = (tau_R - tau_L) b/(2 r_w).
-  Timestep 1e-4 s: implicitfast is first order and the floor track error
-  against the analytic model is ~0.69 m/s * dt over 8 s of the turning scenario,
-  so 1e-4 s meets the 1e-4 m aim (see notes/sphericle.md); solref timeconst
+  Timestep 5e-5 s: implicitfast is first order and the floor track error
+  against the analytic model is ~1.57 m/s * dt over the whole 10 s of the
+  turning scenario (0.69 m/s * dt over its first 8 s): 1e-4 s left the whole run
+  at 1.57e-4 m, above the 1e-4 m aim, and 5e-5 s brings it to 7.8e-5 m
+  (measured, see notes/sphericle.md); solref timeconst
   2 ms stays >= 2 dt for every timestep of the convergence study (<= 1e-3 s) and
   >= 4 dt (required by the loader: the step-doubled run at 2 dt must not be
   clamped). The drive gears must be (0, +-rho, 0) and (0, 0, +-1): ctrl is then
@@ -74,7 +76,7 @@
 <mujoco model="sphericle">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
 
-  <option timestep="0.0001" integrator="implicitfast" cone="elliptic" impratio="1"
+  <option timestep="0.00005" integrator="implicitfast" cone="elliptic" impratio="1"
           noslip_iterations="30" noslip_tolerance="1e-12" tolerance="1e-12" iterations="100"
           gravity="0 0 -9.81"/>
 

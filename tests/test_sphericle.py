@@ -118,10 +118,10 @@ BAD = [
     ("damper not on the joint", ('<general name="no_side_slip" joint="cart_ball"',
                                  '<general name="no_side_slip" jointinparent="cart_ball"'),
      OutsideAnalyticModel, "no_side_slip"),
-    ("contact timeconst below 4 dt", ('solref="0.002 1"', 'solref="0.0003 1"'), OutsideAnalyticModel, "time constant"),
-    ("timestep not dividing the hold period", ('timestep="0.0001"', 'timestep="0.0003"'), ModelError, "hold period"),
-    ("odd steps per hold period", ('timestep="0.0001"', 'timestep="0.0004"'), ModelError, "twice the"),
-    ("stiff direct solref", ('solref="0.002 1"', 'solref="-1e8 -1e4"'), OutsideAnalyticModel, "time constant"),
+    ("contact timeconst below 4 dt", ('solref="0.002 1"', 'solref="0.00015 1"'), OutsideAnalyticModel, "time constant"),
+    ("timestep not dividing the hold period", ('timestep="0.00005"', 'timestep="0.0003"'), ModelError, "hold period"),
+    ("odd steps per hold period", ('timestep="0.00005"', 'timestep="0.0004"'), ModelError, "twice the"),
+    ("stiff direct solref", ('solref="0.002 1"', 'solref="-1e9 -3e4"'), OutsideAnalyticModel, "time constant"),
 ]
 
 
@@ -415,6 +415,7 @@ def _case(result, scenario, metric, candidate="mujoco", reference=None):
 
 AGREEMENT = [
     ("turning", "track_8s_max_abs_m", 1e-4),
+    ("turning", "track_max_abs_m", 1e-4),
     ("turning", "shell_angvel_max_abs_rad_s", 8.5e-4),
     ("turning", "cart_orientation_max_rad", 8.5e-4),
     ("straight", "shell_x_max_abs_m", 1.5e-5),
@@ -431,11 +432,12 @@ def test_agreement_thresholds(result, scenario, metric, tol):
 
 @pytest.mark.parametrize("key", sorted(scenarios.DEFAULT_MODEL_TOL))
 def test_computed_tolerances_match_former_constants(result, key):
-    """Step-doubling tolerances on the default model: within 11 % of the former fixed
-    1.5 c dt (the excess is the contact floor those constants left out), never above."""
+    """Step-doubling tolerances on the default model: the former fixed 1.5 c dt were measured at
+    dt = 1e-4 s; at the MJCF's 5e-5 s the integrator's part halves and the contact floor (which
+    those constants left out) stays, so the computed tolerance lies between 0.45 and 1 times them."""
     c = _case(result, *key)
     assert "step-doubling" in c.note
-    assert 0.5 * scenarios.DEFAULT_MODEL_TOL[key] <= c.tolerance <= 1.11 * scenarios.DEFAULT_MODEL_TOL[key]
+    assert 0.45 * scenarios.DEFAULT_MODEL_TOL[key] <= c.tolerance <= scenarios.DEFAULT_MODEL_TOL[key]
 
 
 def test_convergence_first_order(result):
@@ -443,9 +445,16 @@ def test_convergence_first_order(result):
     assert 0.9 <= c.value <= 1.2 and c.passed and c.tolerance == 0.9 and c.bound == "min"
     errs = sorted((float(x.candidate.split("=")[1].rstrip(")")), x.value) for x in result.records
                   if x.metric == "track_8s_max_abs_m" and x.candidate.startswith("mujoco(dt="))
-    assert len(errs) == 4 and errs[0][1] < errs[-1][1] / 5
+    assert len(errs) == 5 and errs[0][1] < errs[-1][1] / 10
     # the study's run at the MJCF timestep is the scenario's run: same track error
-    assert dict(errs)[1e-4] == _case(result, "turning", "track_8s_max_abs_m").value
+    assert dict(errs)[5e-5] == _case(result, "turning", "track_8s_max_abs_m").value
+
+
+def test_whole_turning_run_meets_the_track_aim(result):
+    """The headline figure: the floor track over the whole 10 s run, against the 1e-4 m aim."""
+    c = _case(result, "turning", "track_max_abs_m")
+    assert c.tolerance == scenarios.TRACK_AIM.limit == 1e-4 and c.passed
+    assert c.value >= _case(result, "turning", "track_8s_max_abs_m").value
 
 
 def test_printed_n_variant_detected(result):
@@ -572,14 +581,17 @@ class _WrongInertia(Sphericle):
 
 
 def test_richardson_detects_five_percent_inertia_error():
-    """A 5 % error in I_ux, invisible to the step-doubling records (blind band), is
-    detected by the Richardson records of the turning run and of the free swing."""
+    """A 5 % error in I_ux, at the edge of the step-doubling records' blind band (only the shell
+    rate's sees it, barely), is detected sharply by the Richardson records of the turning run and
+    of the free swing."""
     res = harness.run(_WrongInertia(), scenarios=["turning", "free_swing"], quick=True, checks=False)
     recs = res.scenarios["turning"].records
-    raw = [r for r in recs if r.candidate == "mujoco" and r.tolerance is not None and not r.premise]
+    raw = {r.metric: r for r in recs if r.candidate == "mujoco" and r.tolerance is not None and not r.premise}
     rich = {r.metric: r for r in recs if r.candidate == RICHARDSON}
-    assert raw and all(r.passed for r in raw)           # the blind band of the old check
-    assert rich["shell_angvel_max_abs_rad_s"].value > 2 * rich["shell_angvel_max_abs_rad_s"].tolerance
+    key = "shell_angvel_max_abs_rad_s"
+    assert len(raw) > 3 and all(r.passed for m, r in raw.items() if m != key)   # the blind band
+    ratio = lambda r: r.value / r.tolerance  # noqa: E731
+    assert ratio(rich[key]) > 2 and ratio(rich[key]) > 2 * ratio(raw[key])
     recs = res.scenarios["free_swing"].records
     rich = {r.metric: r for r in recs if r.candidate == RICHARDSON and r.reference == "analytic:dynamic"}
     assert len(rich) == 5 and all(r.value > 50 * r.tolerance for r in rich.values())

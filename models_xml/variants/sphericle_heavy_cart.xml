@@ -2,7 +2,8 @@
   VARIANT heavy_cart: cart mass M_u = 4.0 kg instead of 2.0 kg (box inertia scaled with it to
   diag(0.0060, 0.0097, 0.0133) kg m^2) and COM offset h = 0.03 m instead of 0.05 m (COM 0.12 m
   below the shell centre instead of 0.10 m): the cart is 4x the shell mass and a longer pendulum.
-  (copied from ../sphericle.xml; only the numbers named here differ; the parameter
+  (copied from ../sphericle.xml; only the numbers named here differ, and the timestep
+  stays 1e-4 s, at which this variant's whole turning run is far within the 1e-4 m aim; the parameter
   list below is this variant's, the measured numbers quoted are the default model's)
 
   The Sphericle: a spherical shell rolling on the floor, driven by an inner
@@ -68,8 +69,8 @@
     Wheel motor mapping (not simulated separately): with wheel torques
     tau_R, tau_L, u_f = (tau_R + tau_L)/r_w and u_tau = (tau_R - tau_L) b/(2 r_w).
   Timestep 1e-4 s: implicitfast is first order and the floor track error
-  against the analytic model is ~0.69 m/s * dt over 8 s of the turning scenario,
-  so 1e-4 s meets the 1e-4 m aim (see notes/sphericle.md); solref timeconst
+  against the analytic model is proportional to dt; for this variant 1e-4 s keeps
+  the whole turning run within the 1e-4 m aim (see notes/sphericle.md); solref timeconst
   2 ms stays >= 2 dt for every timestep of the convergence study (<= 1e-3 s) and
   >= 4 dt (required by the loader: the step-doubled run at 2 dt must not be
   clamped). The drive gears must be (0, +-rho, 0) and (0, 0, +-1): ctrl is then

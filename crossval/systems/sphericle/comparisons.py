@@ -174,12 +174,13 @@ def small_input(params: Params, runs: Runs) -> list[Comparison]:
 
 
 def turning(params: Params, scenario: Scenario, runs: Runs) -> list[Comparison]:
-    """Turning: floor track (the issue's aim), quasi-velocities, orientations, the chart pole."""
+    """Turning: floor track (our aim), quasi-velocities, orientations, the chart pole."""
     m, m2, a = states(runs[MUJOCO]), states(runs[DOUBLED]), states(runs[ANALYTIC])
     ref, cand, info = ANALYTIC, MUJOCO, sc.informational()
     i8 = min(int(round(sc.TRACK_WINDOW / scenario.hold_period)), len(a) - 1)
     track = np.hypot(*(a[:, :2] - m[:, :2]).T)
     dist8 = float(np.sum(np.hypot(*np.diff(a[:i8 + 1, :2], axis=0).T)))
+    dist = float(np.sum(np.hypot(*np.diff(a[:, :2], axis=0).T)))
     dnu = np.abs(a[:, 10:14] - m[:, 10:14])
     es, eu = orientation_errors(a, m)
     est_nu = estimate(m2[:, 10:14], m[:, 10:14])
@@ -189,10 +190,12 @@ def turning(params: Params, scenario: Scenario, runs: Runs) -> list[Comparison]:
     nu_max = np.abs(m[:, 10:14]).max(0)
     v_an = shell_charts(quats_to_mats(a[:, 2:6]))[:, 1]
     out = [
+        value(ref, cand, "track_max_abs_m", track.max(),
+              sc.with_note(sc.TRACK_AIM, f"whole run 0-{scenario.t_final:g} s, travel {dist:.3f} m")),
         value(ref, cand, "track_8s_max_abs_m", track[:i8 + 1].max(),
-              sc.with_note(sc.TRACK_AIM, f"travel over 8 s = {dist8:.3f} m")),
-        value(ref, cand, "track_8s_rms_m", rms(track[:i8 + 1]), info),
-        value(ref, cand, "track_10s_max_abs_m", track.max(), info),
+              sc.with_note(sc.TRACK_AIM, f"window 0-{i8 * scenario.hold_period:g} s (where the aim was first "
+                                         f"stated), travel {dist8:.3f} m")),
+        value(ref, cand, "track_8s_rms_m", rms(track[:i8 + 1]), sc.informational("window 0-8 s")),
         value(ref, cand, "shell_angvel_max_abs_rad_s", dnu[:, :2].max(),
               sc.step_doubling(est_nu[:, :2].max(), rel * nu_max[:2].max())),
         value(ref, cand, "shell_angvel_rms_rad_s", rms(dnu[:, :2]), info),
@@ -207,7 +210,7 @@ def turning(params: Params, scenario: Scenario, runs: Runs) -> list[Comparison]:
               sc.informational("total rotation angle of the shell (large rotations exercised)")),
         value(ref, ref, "chart_v_max_abs_rad", float(np.max(np.abs(v_an))), sc.informational(
             f"|v| of the (u, v, psi) chart (eq. 1) reached, at t = {np.argmax(np.abs(v_an)) * scenario.hold_period:.2f} s "
-            f"(pi/2 = 1.5708 is the singularity; start v = {v_an[0]:.3f}, TURNING_SHELL_QUAT0)")),
+            f"(pi/2 = 1.5708 is the singularity; start v = {v_an[0]:.3f}: the shell's initial orientation is chosen to reach it)")),
         value("timing", "analytic", "analytic_wall_s", runs[ANALYTIC].wall_s, info, runs[ANALYTIC].wall_s),
         value("timing", "mujoco", "mujoco_wall_s", runs[MUJOCO].wall_s, info, runs[MUJOCO].wall_s),
     ]

@@ -67,8 +67,8 @@ from crossval.core.signals import InputLaw, OpenLoop, SineSquaredPulse, Step, Ze
 
 NAME = "sphericle"
 PERIOD = 0.01          # s, hold period (ZOH)
-CONVERGENCE_STEPS = (1e-3, 5e-4, 2.5e-4)   # s, extra MuJoCo timesteps of the study
-TRACK_WINDOW = 8.0     # s, the issue's track window
+CONVERGENCE_STEPS = (1e-3, 5e-4, 2.5e-4, 1e-4)   # s, extra MuJoCo timesteps of the study
+TRACK_WINDOW = 8.0     # s, the first 8 s of the turning run: where our track aim was first stated
 SMALL_INPUT = 0.1      # the straight run's input scaled for the linear longitudinal model
 
 #: initial shell orientation of the turning run: chosen (from an analytic run started
@@ -82,7 +82,10 @@ STEP_DOUBLING_FACTOR = 1.5
 RICHARDSON_EST_FACTOR = 0.1
 FLOOR_FACTOR = 1.5
 
-TRACK_AIM = Tolerance(1e-4, "issue aim; first order c*dt with c = 0.69 m/s over 8 s: 6.9e-5 m")
+TRACK_AIM = Tolerance(1e-4, "our aim: the floor tracks agree within 1e-4 m, a part in 10^4 of the turning run's "
+                            "travel, so that the comparison sees modelling errors far below the robot's size; "
+                            "implicitfast is first order, the error is c dt with c = 1.55 m/s over the whole "
+                            "10 s (0.69 m/s over the first 8 s): 7.8e-5 m at the MJCF's 5e-5 s")
 CONVERGENCE_ORDER = Tolerance(0.9, "implicitfast is first order: slope of log error vs log dt >= 0.9", "min")
 ANALYTIC_ENERGY = Tolerance(1e-8, "DOP853 rtol 1e-10 over 500 restarts")
 PRINTED_N_DETECTED = Tolerance(100 * TRACK_AIM.limit,
@@ -90,7 +93,8 @@ PRINTED_N_DETECTED = Tolerance(100 * TRACK_AIM.limit,
                                "must exceed 100x the aim, i.e. the comparison detects the erratum", "min")
 
 #: The former fixed tolerances (1.5 c dt with c measured on the default model at
-#: dt = 1e-4 s); the computed tolerances must not exceed them for that model.
+#: dt = 1e-4 s); the computed tolerances must not exceed them for that model (at the MJCF's
+#: 5e-5 s the integrator's part of them halves, the contact floor stays).
 DEFAULT_MODEL_TOL = {
     ("turning", "shell_angvel_max_abs_rad_s"): 8.5e-4,
     ("turning", "cart_relrate_max_abs_rad_s"): 2.8e-4,
