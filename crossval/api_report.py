@@ -60,15 +60,22 @@ def section(system, result) -> SectionText:
         lines += ["", "Observed order: " + ", ".join(f"{k} {v:.2f}" for k, v in orders.items()) + "."]
     if system.notes:
         lines += ["", system.notes]
+    return SectionText("\n".join(lines), headlines(system, result))
+
+
+def headlines(system, result) -> list[Headline]:
+    """Per scenario: the compared observable closest to its tolerance, max |Δ| over the whole run."""
     heads = []
     for sc, res in result.scenarios.items():
         vals = [r for r in res.records if r.reference == "analytic" and not r.premise]
         if vals:
             worst = max(vals, key=lambda r: r.value / r.tolerance if r.tolerance else 0.0)
-            heads.append(Headline(system.name, sc, f"{worst.metric}, MuJoCo vs analytic",
-                                  worst.value, system.units.get(worst.metric.split("_max_abs")[0], ""),
-                                  f"aim ≤ {worst.tolerance:g} (its reason in the case table)"))
-    return SectionText("\n".join(lines), heads)
+            obs = worst.metric.split("_max_abs")[0]
+            unit = system.units.get(obs, "")
+            anchor = "our aim" + (f": ≤ {worst.tolerance:g} {unit}".rstrip() if worst.tolerance is not None else "")
+            heads.append(Headline.of(worst, f"{obs.replace('_', ' ')}, max |Δ| MuJoCo ({worst.candidate}) "
+                                     "vs analytic", unit, anchor, "aim", res.scenario.t_final))
+    return heads
 
 
 def animation(system, result, scenario: str) -> AnimationSpec | None:

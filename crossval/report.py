@@ -82,6 +82,7 @@ def summary(report: Report) -> dict:
         "passed": all(c.passed for c in cases),
         "systems": {s.system: {"wall_s": s.wall_s, "figures": s.figures,
                                "passed": all(c.passed for c in s.cases)} for s in report.sections},
+        "headlines": [h.to_json() for s in report.sections for h in s.headlines],
         "cases": [c.to_json() for c in cases],
         "errata": [e.to_json() for s in report.sections for e in s.errata],
     }

@@ -774,7 +774,17 @@ def test_report_section(result):
     assert "zero lateral friction" in sec.prose and "no rigid-body bound" in sec.prose
     assert "0.569 s with zero lateral friction" in sec.prose
     assert [h.scenario for h in sec.headlines] == list(SCENARIOS)
-    assert all(np.isfinite(h.value) and h.anchor.startswith("issue aim") for h in sec.headlines)
+    assert all(np.isfinite(h.value) and h.anchor.startswith("our aim") and h.anchor_kind == "aim"
+               and h.whole_run and h.window_s == (0.0, result.scenarios[h.scenario].scenario.t_final)
+               for h in sec.headlines)
+    heads = {h.scenario: h for h in sec.headlines}
+    pulse_pos = _records(result, "pulse")[("model1", "mujoco", "ball_position_whole_run_max_abs_m")]
+    assert heads["pulse"].value == pulse_pos.value and heads["pulse"].met and pulse_pos.passed
+    for name in ("pd_turn", "contact_loss"):      # the raw force misses the 1 % aim: shown, not hidden
+        raw = _records(result, name)[("model1", "mujoco", "normal_force_whole_run_raw_max_rel_ratio")]
+        assert heads[name].value == raw.value and heads[name].tolerance == SC.FORCE_REL.limit
+        assert heads[name].met is False and heads[name].margin > 10 and f"{name}: " in sec.prose
+    assert "misses" in sec.prose and "issue" not in sec.prose
     metrics = {(c.scenario, c.metric) for c in result.records}
     assert ("geometry", "centre_locus_ripple_max_abs_m") in metrics
     assert ("contact_loss", "liftoff_after_slip_onset_s") in metrics

@@ -624,8 +624,10 @@ def test_section_prose_and_headlines(result, section):
     assert "Camicia" in section.prose and "models_xml/sphericle.xml" in section.prose
     heads = {h.scenario: h for h in section.headlines}
     assert set(heads) == {"straight", "turning", "kinematic", "free_swing"}
-    assert heads["turning"].value == _case(result, "turning", "track_8s_max_abs_m").value
-    assert heads["turning"].unit == "m" and "1e-04 m" in heads["turning"].anchor.replace("0.0001", "1e-04")
+    assert heads["turning"].value == _case(result, "turning", "track_max_abs_m").value
+    assert heads["turning"].unit == "m" and heads["turning"].tolerance == 1e-4 and heads["turning"].met
+    assert all(h.whole_run and h.anchor_kind == "aim" and h.reason and h.margin < 1 for h in heads.values())
+    assert "issue" not in section.prose
     assert all(h.system == "sphericle" and np.isfinite(h.value) and h.anchor for h in heads.values())
 
 

@@ -110,9 +110,44 @@ class Checks:
     data: dict = field(default_factory=dict)
 
 
+ANCHOR_KINDS = ("paper", "aim")
+
+
 @dataclass(frozen=True)
 class Headline:
-    """One row of the report's landing table."""
+    """One row of the report's landing table: a scenario's figure against its anchor.
+
+    A headline is the figure over the *whole* scenario on the raw signal: a windowed or
+    filtered figure may be a case (labelled with its window and filter), never a headline
+    (:func:`crossval.core.render.check` refuses one whose ``window_s`` is not the whole run or
+    whose ``filter`` is set).  Build one from its case with :meth:`of`.
+
+    Parameters
+    ----------
+    system, scenario : str
+    quantity : str
+        What the figure is, in words (no code names).
+    value : float
+        The figure, in ``unit``.
+    unit : str
+        Its unit (``"m"``, ``"rad/s"``, ``"1"`` for a ratio).
+    anchor : str
+        The anchor in words, e.g. ``"the paper's Matlab-vs-Adams figure"``.
+    tolerance : float or None
+        The anchor's number, in ``unit`` (None: no number to hold the figure against).
+    anchor_kind : {"paper", "aim"}
+        ``"paper"``: a figure printed in the source; ``"aim"``: one we set, with ``reason``.
+    reason : str
+        Why this anchor.
+    window_s : (float, float) or None
+        The time span the figure covers [s] (None: not stated).
+    duration_s : float or None
+        The scenario's duration [s].
+    filter : str or None
+        A filter applied to the signal (None: the raw signal).
+    bound : {"max", "min"}
+        ``"max"``: the figure meets its anchor at or below it; ``"min"``: at or above.
+    """
 
     system: str
     scenario: str
@@ -120,6 +155,67 @@ class Headline:
     value: float
     unit: str
     anchor: str
+    tolerance: float | None = None
+    anchor_kind: str = "aim"
+    reason: str = ""
+    window_s: tuple[float, float] | None = None
+    duration_s: float | None = None
+    filter: str | None = None
+    bound: str = "max"
+
+    def __post_init__(self):
+        if self.anchor_kind not in ANCHOR_KINDS:
+            raise ValueError(f"headline {self.system}/{self.scenario}: anchor_kind must be one of "
+                             f"{ANCHOR_KINDS}, not {self.anchor_kind!r}")
+        if self.bound not in ("max", "min"):
+            raise ValueError(f"headline {self.system}/{self.scenario}: bound must be 'max' or 'min'")
+
+    @classmethod
+    def of(cls, record: CaseRecord, quantity: str, unit: str, anchor: str, anchor_kind: str,
+           duration_s: float, tolerance: Tolerance | None = None, reason: str | None = None) -> "Headline":
+        """The headline of a whole-run, raw ``record`` (its tolerance, or ``tolerance`` when given:
+        an anchor held against an informational figure)."""
+        tol = tolerance if tolerance is not None else (
+            None if record.tolerance is None else Tolerance(record.tolerance, record.note, record.bound))
+        return cls(record.system, record.scenario, quantity, float(record.value), unit, anchor,
+                   None if tol is None or tol.limit is None else float(tol.limit), anchor_kind,
+                   reason if reason is not None else (tol.reason if tol is not None else ""),
+                   (0.0, float(duration_s)), float(duration_s), None, tol.bound if tol else "max")
+
+    @property
+    def margin(self) -> float | None:
+        """value / tolerance (None without a tolerance); at most 1 meets a ``"max"`` anchor."""
+        if self.tolerance is None or not self.tolerance:
+            return None
+        return float(self.value) / float(self.tolerance)
+
+    @property
+    def met(self) -> bool | None:
+        """Whether the figure meets its anchor (None without a number); NaN never does."""
+        if self.tolerance is None:
+            return None
+        return Tolerance(self.tolerance, self.reason or "anchor", self.bound).admits(self.value)
+
+    @property
+    def whole_run(self) -> bool:
+        """The figure covers the whole scenario (or says nothing of its window) on the raw signal."""
+        if self.filter is not None:
+            return False
+        if self.window_s is None or self.duration_s is None:
+            return self.window_s is None
+        t0, t1 = self.window_s
+        return abs(t0) <= 1e-9 and abs(t1 - self.duration_s) <= 1e-9 * max(1.0, self.duration_s)
+
+    def to_json(self) -> dict:
+        """The ``summary.json`` entry (see :func:`crossval.report.summary`)."""
+        margin = self.margin
+        return {"system": self.system, "scenario": self.scenario, "quantity": self.quantity,
+                "value": float(self.value), "unit": self.unit, "tolerance": self.tolerance,
+                "margin": margin if margin is None or math.isfinite(margin) else None,
+                "bound": self.bound, "met": self.met, "anchor": self.anchor,
+                "anchor_kind": self.anchor_kind, "reason": self.reason,
+                "window_s": None if self.window_s is None else [float(v) for v in self.window_s],
+                "duration_s": self.duration_s, "filter": self.filter}
 
 
 @dataclass

@@ -162,6 +162,11 @@ def check(report: Report) -> None:
         keys = [(h.system, h.scenario) for h in s.headlines]
         if len(set(keys)) != len(keys) or any(h.system != s.system for h in s.headlines):
             raise ValueError(f"section {s.anchor}: one headline per scenario of system {s.system!r}: {keys}")
+        partial = [f"{h.scenario} (window {h.window_s}, filter {h.filter!r})" for h in s.headlines
+                   if not h.whole_run]
+        if partial:
+            raise ValueError(f"section {s.anchor}: a headline is the whole run on the raw signal; a windowed "
+                             f"or filtered figure is a case, not a headline: {partial}")
         for a in s.animations:
             if not a.lower().endswith(_VIDEO + (".gif",)):
                 raise ValueError(f"animation {a!r}: only .mp4, .webm and .gif are shown")

@@ -47,7 +47,7 @@ from analytic.mechanics import MechanicsModel  # noqa: E402
 XML = HERE / "turntable.xml"
 T_FINAL = 10.0
 #: aim for the centre-position difference (m), with its reason
-AIM_M, AIM_REASON = 1e-4, "brief of issue 9: 1e-4 m over 10 s, i.e. 1/500 of the 0.05 m ball radius"
+AIM_M, AIM_REASON = 1e-4, "our aim: 1e-4 m over 10 s, i.e. 1/500 of the 0.05 m ball radius"
 STEPS = (2e-3, 1e-3, 5e-4, 2.5e-4)
 
 

@@ -97,7 +97,7 @@ def rolling_timeconst(spec, dt, integrator):
 ORBIT = Scenario("orbit", 10.0, 0.01, partial(OpenLoop, {"Omega": Step(OMEGA)}, 0.01),
                  "table at 1.5 rad/s; ball rolling from (0.4, 0) m at 0.1 m/s, spin 2 rad/s",
                  {"x": 0.4, "q0": 1.0, "v_y": 0.1, "omega_z": 2.0})
-AIM = Tolerance(1e-4, "issue aim, 1/500 of the ball radius over 10 s; measured residual: the "
+AIM = Tolerance(1e-4, "our aim, 1/500 of the ball radius over 10 s; measured residual: the "
                 "soft friction constraint's slip Omega|v|/b (first order, 0.21 m/s x dt) and "
                 "the penetration (second order)")
 

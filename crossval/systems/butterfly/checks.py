@@ -139,7 +139,7 @@ def errata(params, splits: dict | None = None) -> list[Erratum]:
 
 
 def _erratum_5_24(params, s: dict) -> Erratum:
-    """Eqs. 5.24-5.25, corrected (issue 10): the frame term belongs at the contact point."""
+    """Eqs. 5.24-5.25, corrected: the frame term belongs at the contact point."""
     o = params.outline
     if max(s["contact"], s["centre"]) > 1e-12 * max(s["scale"], 1.0):
         raise RuntimeError(f"derivation check failed: the velocity splits disagree with model 1's Jacobian: {s}")

@@ -82,6 +82,11 @@ def _agreement(rec, params, scenario, runs, ev: Events):
     e_pos = np.linalg.norm(_cut(mj, "ball_xz", n) - _cut(m1, "ball_xz", n), axis=1)
     rec.add("model1", "mujoco", "ball_position_max_abs_m", e_pos[w].max(),
             _within(S.POSITION if scenario.keeps_contact else S.POSITION_LATE, note))
+    whole = f"whole run 0-{scenario.t_final:g} s, raw"
+    rec.add("model1", "mujoco", "ball_position_whole_run_max_abs_m", e_pos.max(),
+            _within(S.POSITION, whole) if scenario.keeps_contact else Tolerance(
+                None, whole + "; the run is designed to lose contact, so past the loss the rolling model "
+                "no longer describes it (the judged figure is the window's)"))
     rec.add("model1", "mujoco", "frame_angle_max_abs_rad",
             np.abs(_cut(mj, "theta", n) - _cut(m1, "theta", n))[w].max(), _within(S.THETA, note))
     ds = o.centre_path_arc_length(_cut(mj, "beta", n)) - o.centre_path_arc_length(_cut(m1, "beta", n))
@@ -126,7 +131,15 @@ def _forces(rec, params, runs, ev: Events):
             Tolerance(None, "1 ms impulse means, unfiltered: crease impacts of the polyline"))
     raw = np.abs(_cut(mj, "normal_force", n) - N1_inst)[far] / N1_inst[far]
     rec.add("model1", "mujoco", "normal_force_raw_max_rel_ratio", raw.max() if raw.size else np.nan,
-            Tolerance(None, "instantaneous (last step of the period)"))
+            Tolerance(None, "instantaneous (last step of the period); " + note))
+    every = (N1_inst > 0.5 * mg) & (T < ev.t_N0)       # the rolling model ends where its N reaches 0
+    every[0] = False
+    raw_all = np.abs(_cut(mj, "normal_force", n) - N1_inst)[every] / N1_inst[every]
+    rec.add("model1", "mujoco", "normal_force_whole_run_raw_max_rel_ratio",
+            raw_all.max() if raw_all.size else np.nan,
+            Tolerance(None, f"whole run 0-{T[-1]:.3g} s, raw (instantaneous, last step of each period, no filter), "
+                            "where model 1's N > m g/2 (well away from zero) before its first N = 0: the headline holds it against our "
+                            "1 % aim; the MuJoCo twin's force carries the capsule chain's crease impacts"))
     rec.add("model1", "mujoco", "contact_gap_samples_count", int(np.sum(_cut(mj, "n_contacts", n)[w] == 0)),
             Tolerance(None, "samples without any ball contact inside the window (crease bounces)"))
 

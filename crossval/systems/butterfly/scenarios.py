@@ -89,7 +89,11 @@ WINDOW_MIN_FRACTION = 0.8
 LIFTOFF_MARGIN_S = 0.01
 
 # ---- tolerances ------------------------------------------------------------------------
-POSITION = Tolerance(2e-5, "the issue's aim; budget: first-order MuJoCo integrator (dt-halving 1.2e-5 -> "
+POSITION_AIM = ("our aim: the ball within 2e-5 m of model 1, about 0.2 % of the 10.8 mm rolling radius, so that "
+                "the comparison resolves the rolling term's coin-rotation correction (millimetres) a hundredfold")
+FORCE_AIM = ("our aim: the contact normal force within 1 % of the model's multiplier while it is well away from "
+             "zero (N > 0.5 m g), so that the model's prediction of contact loss can be trusted")
+POSITION = Tolerance(2e-5, POSITION_AIM + "; budget: first-order MuJoCo integrator (dt-halving 1.2e-5 -> "
                            "0.9e-5 m in pulse), crease notches and soft-contact dissipation at the creases "
                            "(0.6 %/s of the oscillation energy), chord ripple 6.2e-7 m (measured)")
 POSITION_LATE = Tolerance(5e-5, "windows running towards the friction limit: MuJoCo's soft friction creeps "
@@ -99,8 +103,8 @@ THETA = Tolerance(2.5e-4, "semi-implicit Euler's position lags by dt theta'/2 (d
                           "2.2 rad/s -> 1.1e-4 rad), doubled for the ball's reaction torque error")
 SPIN_RMS = Tolerance(0.02, "velocity errors ~ (dynamic rate ~10 1/s) x (position budget 2e-5 m) = 2e-4 m/s, "
                            "divided by rho = 0.0108 m; the max is reported, not judged (crease bounces)")
-FORCE_REL = Tolerance(0.01, "the issue's 1 % aim, on period means through the same low-pass on both sides "
-                            f"({FORCE_PASSES} x {FORCE_BOX} ms moving average), where N > 0.5 m g")
+FORCE_REL = Tolerance(0.01, FORCE_AIM + "; judged here on period means through the same "
+                            f"low-pass on both sides ({FORCE_PASSES} x {FORCE_BOX} ms moving average)")
 MODELS_M = Tolerance(1e-9, "same integrator (RK4, h = 0.5 ms; h-halving changes < 1e-10 m), different ODEs "
                            "(model 2 carries the Baumgarte term): measured <= 1.3e-10 m; 10 x the truncation")
 MODELS_N = Tolerance(1e-6, "the multiplier sees the drift through m (alpha^2 e + 2 alpha e'): 1.2e-7 N at the "

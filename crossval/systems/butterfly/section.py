@@ -6,28 +6,52 @@ import numpy as np
 
 from crossval.core import markdown as md
 from crossval.core.contract import Headline, SectionText
+from crossval.core.records import Tolerance
 from crossval.core.resources import display_path
 
+from . import scenarios as S
 from .scenarios import FORCE_BOX, FORCE_PASSES, PERIOD, SUBSTEPS
 from .window import events
 
-#: scenario -> (metric of the headline, quantity, unit, anchor)
+#: scenario -> (metric of the headline, quantity, unit, anchor): each a whole-run figure on the raw
+#: signal; the windowed and filtered figures the aims were first judged on are cases
 HEADLINES = {
-    "pulse": ("ball_position_max_abs_m", "ball position, MuJoCo vs model 1 (max)", "m",
-              "issue aim 2e-5 m"),
-    "pd_turn": ("normal_force_max_rel_ratio", "normal force, MuJoCo vs model 1 (max, relative)", "1",
-                "issue aim 1 %"),
-    "contact_loss": ("normal_force_max_rel_ratio", "normal force, MuJoCo vs model 1 (max, relative)", "1",
-                     "issue aim 1 %"),
+    "pulse": ("ball_position_whole_run_max_abs_m", "ball position, max |Δ| MuJoCo vs model 1", "m",
+              "our aim: ≤ 2e-5 m"),
+    "pd_turn": ("normal_force_whole_run_raw_max_rel_ratio",
+                "normal force, max relative |Δ| MuJoCo vs model 1 where model 1's N > m g/2", "1",
+                "our aim: ≤ 1 %"),
+    "contact_loss": ("normal_force_whole_run_raw_max_rel_ratio",
+                     "normal force, max relative |Δ| MuJoCo vs model 1 where model 1's N > m g/2", "1",
+                     "our aim: ≤ 1 %"),
 }
-
 
 def section(result) -> SectionText:
     p = result.params
     evs = {name: events(p, res.scenario, res.runs) for name, res in result.scenarios.items()}
     lines = [f"Source: {result.system.citation}. Twin: {', '.join(display_path(m) for m in result.mjcfs)}.", ""]
-    lines += _protocol(result) + _parameters(p) + _explanations(p) + _traction(p, evs) + _events(evs)
-    return SectionText("\n".join(lines), _headlines(result))
+    heads = _headlines(result)
+    lines += _protocol(result) + _aims(heads, result) + _parameters(p) + _explanations(p) + _traction(p, evs)
+    lines += _events(evs)
+    return SectionText("\n".join(lines), heads)
+
+
+def _aims(heads, result) -> list[str]:
+    """What the headlines say against our aims, and what the cases judge instead."""
+    missed = [h for h in heads if h.met is False]
+    out = ["**Our aims, whole run and raw.** " + "; ".join(
+        f"{h.scenario}: {h.value:.3g} {'' if h.unit == '1' else h.unit} against {h.tolerance:g}"
+        f" ({'meets' if h.met else 'misses'} it, margin {h.margin:.3g})".replace("  ", " ") for h in heads) + "."]
+    if missed:
+        windows = {r.scenario: r for res in result.scenarios.values() for r in res.records
+                   if r.metric == "normal_force_max_rel_ratio" and r.candidate == "mujoco"}
+        out.append("The raw normal force misses the 1 % aim: the twin's plates are chains of capsules, and "
+                   "its instantaneous contact force carries an impact at every crease the ball crosses and, "
+                   "past the vertex-hop onset, the hops themselves; the model's force is smooth. What the "
+                   "1 % aim was first judged on is a case, labelled with its window and filter: "
+                   + "; ".join(f"{n} {r.value:.3g} ({r.note.split('; ')[-1]}, {FORCE_PASSES} x {FORCE_BOX} ms "
+                               "moving average on both sides)" for n, r in windows.items()) + ".")
+    return [" ".join(out), ""]
 
 
 def _protocol(result) -> list[str]:
@@ -108,11 +132,16 @@ def _events(evs) -> list[str]:
 
 
 def _headlines(result) -> list[Headline]:
+    """One headline per scenario: its figure over the whole run, raw, against our aim."""
     out = []
     for name, res in result.scenarios.items():
         metric, quantity, unit, anchor = HEADLINES.get(name, HEADLINES["pulse"])
         rec = next((r for r in res.records if r.metric == metric and r.reference == "model1"
                     and r.candidate == "mujoco"), None)
-        if rec is not None:
-            out.append(Headline(result.system.name, name, quantity, rec.value, unit, anchor))
+        if rec is None:
+            continue
+        position = metric.startswith("ball_position")
+        aim = Tolerance(S.POSITION.limit if position else S.FORCE_REL.limit,
+                        S.POSITION_AIM if position else S.FORCE_AIM)
+        out.append(Headline.of(rec, quantity, unit, anchor, "aim", res.scenario.t_final, tolerance=aim))
     return out

@@ -26,7 +26,7 @@ INPUT = "motor_torque"          # N m, the pendulum motor's joint torque
 
 #: The paper's Matlab-vs-Adams figure (Fig. 2 B): ball location difference < 2e-8 m.
 PAPER_POSITION_FIGURE = 2e-8
-#: The issue's bound for the six formulations against each other.
+#: Our aim for the six formulations against each other.
 FORMULATION_FIGURE = 1e-9
 #: The excess-torque variant must differ by at least this much (Fig. 2 A shows
 #: the excess curve far from the correct one): 0.1 m is 6.7 orders above the
@@ -74,7 +74,7 @@ def tolerances(radius: float) -> dict[str, dict[str, Tolerance]]:
     out = {}
     for cls, pos, why in (
         ("formulation", FORMULATION_FIGURE,
-         "the issue's 1e-9 m: the six are one ODE in six coordinate systems, integrated at "
+         "our aim, 1e-9 m: the six are one ODE in six coordinate systems, integrated at "
          "rtol 1e-12"),
         ("mujoco", PAPER_POSITION_FIGURE, "the paper's Matlab-vs-Adams figure (Fig. 2 B)"),
         ("integrator", PAPER_POSITION_FIGURE,

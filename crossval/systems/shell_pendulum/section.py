@@ -15,15 +15,27 @@ def _fmt(v: float) -> str:
 
 
 def headlines(result) -> list[Headline]:
-    """Per scenario: the worst MuJoCo twin's ball-position difference to analytic C."""
+    """Per scenario: the worst MuJoCo twin's ball-position difference to analytic C, whole run, raw.
+
+    The paper printed its Matlab-vs-Adams figure for the open loop (Fig. 2 B); holding the closed
+    loop to it too is our choice, so that anchor is an aim.
+    """
     out = []
     for name, res in result.scenarios.items():
-        vals = [r.value for r in res.records if r.reference == REFERENCE
+        recs = [r for r in res.records if r.reference == REFERENCE
                 and r.candidate.startswith("mujoco") and r.metric == "ball_position_max_abs_m"]
-        if vals:
-            out.append(Headline(SYSTEM, name, "ball position, max |Δ| MuJoCo twins vs analytic C",
-                                max(vals), "m",
-                                f"paper (Matlab vs Adams): < {PAPER_POSITION_FIGURE:g} m"))
+        if not recs:
+            continue
+        worst = max(recs, key=lambda r: r.value)
+        paper = name == "open_loop"
+        anchor = (f"the paper's Matlab-vs-Adams figure (Fig. 2 B): < {PAPER_POSITION_FIGURE:g} m" if paper
+                  else f"our aim: the paper's open-loop figure, < {PAPER_POSITION_FIGURE:g} m")
+        reason = ("the paper's own agreement between its Matlab model and its Adams model" if paper else
+                  "the paper compares Matlab and Adams only in open loop; a closed loop that tracks the "
+                  "same rate should agree as well")
+        out.append(Headline.of(worst, f"ball position, max |Δ| of the worst MuJoCo twin "
+                               f"(the {worst.candidate.removeprefix('mujoco_')} one) to analytic C", "m", anchor, "paper" if paper else "aim",
+                               res.scenario.t_final, reason=reason))
     return out
 
 

@@ -118,9 +118,9 @@ def _mbar_rows(out: _Rows, params: Params, angles) -> tuple[float, float]:
     out.add("potential V(q)", "V = -M_u g (k . r_u) = -M_u g rho c6 c7",
             "V = +M_u g (k . r_u) = const - M_u g (rho-h) c6 c7",
             "erratum" if v_spread > 1e-9 * mu * g * rho else "agrees",
-            f"typo in the middle term: -M_u g k.r_u and the final expression differ by a non-constant "
+            f"typo in the middle term: -M_u g (k . r_u) and the final expression differ by a non-constant "
             f"(spread {v_spread:.3g} J over the random states; k . r_u = rho - rho c6 c7); the final expression and "
-            "n'' are right (n'' printed agrees with +M_u g k.r_u); the sign could also be dropped in the OCR")
+            "n'' are right (n'' printed agrees with +M_u g (k . r_u)); the sign could also be dropped in the OCR")
     return float(err_m.max()), tol
 
 
@@ -193,7 +193,7 @@ def _linear_rows(out: _Rows, params: Params) -> int:
     ap, bp = paper.linear_printed(ms, is_, mu, rho, iz, g)
     err_b_minus = float(np.abs(b0[:, 0] - bp[:, 0]).max())
     err_b_plus = float(np.abs(b_plus[:, 0] - bp[:, 0]).max())
-    out.add("linearized A (12x12)", "sec. 3.2 (garbled; our reading in paper.linear_printed)",
+    out.add("linearized A (12x12)", "sec. 3.2 (garbled; our reading of the print)",
             "route B at x = 0, h = 0, I_uy = 0", "agrees" if np.abs(a0 - ap).max() < 1e-9 else "erratum",
             f"max entry difference {np.abs(a0 - ap).max():.2e}; with our h and I_uy the nu rows change "
             "(h couples nu2 and nu3 through Mbar(0)); the OCR of A shows an extra all-zero row in its upper "

@@ -2,7 +2,7 @@
 
 Tolerances are explained in :mod:`.scenarios`: step doubling (candidate
 ``mujoco``), the sharp check against the Richardson-extrapolated twin
-(candidate ``mujoco(richardson)``), contact floors, and the issue's aim.
+(candidate ``mujoco(richardson)``), contact floors, and our track aim.
 Premises and the device records are in :mod:`.premises`.
 """
 from __future__ import annotations
@@ -328,4 +328,4 @@ def free_swing(params: Params, scenario: Scenario, runs: Runs) -> list[Compariso
             sc.step_doubling(est_e, damper_loss), "max |E(t)-E(0)| over 5 s / initial swing energy; floor = damper "
             "dissipation kv int w_ux^2 dt / swing energy"), wall),
         value(ANALYTIC, MUJOCO, "track_max_abs_m", np.hypot(*(a[:, :2] - m[:, :2]).T).max(),
-              sc.informational("raw run (judged against the Richardson result instead)"), wall)]
+              sc.step_doubling(np.hypot(*(m2[:, :2] - m[:, :2]).T).max(), rel * path_length(m[:, :2])), wall)]

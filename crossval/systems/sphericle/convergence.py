@@ -11,7 +11,7 @@ study: it needs the scenario's analytic reference (a study cannot see the
 scenario runs, so it would integrate the 8-s reference and rerun the MJCF-dt twin
 a second time), and its three coarse runs cost 56 000 MuJoCo steps (about 0.4 s).
 The generic study of :mod:`crossval.core.studies` compares a signal component by
-component; the issue's metric is the Euclidean track distance.
+component; our aim's metric is the Euclidean track distance.
 """
 from __future__ import annotations
 

@@ -109,7 +109,7 @@ def quasi_velocities(tu: dict, out_dir: Path) -> str:
 
 
 def differences(tu: dict, out_dir: Path) -> str:
-    """|analytic - MuJoCo| of the turning run on a log scale, with the issue's aim."""
+    """|analytic - MuJoCo| of the turning run on a log scale, with our track aim."""
     fig, ax = new_figure(size=(7, 4))
     a, m = tu[ANALYTIC], tu[MUJOCO]
     sa, sm = states(a), states(m)

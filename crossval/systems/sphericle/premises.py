@@ -8,7 +8,7 @@ run left the analytic model, verdict ``outside``):
 * friction within the cone: the tangential/normal force ratio of the floor
   contact (``mj_contactForce``) stays below the sliding friction mu with a margin;
 * rolling without slip: the mean horizontal speed of the shell point at the
-  contact (its slip distance over the run's duration) stays below the issue's
+  contact (its slip distance over the run's duration) stays below our
   track budget over that duration;
 * side slip within bound: the mean side-slip rate |w_ux| of the cart (the
   no-side-slip damper's violation) stays below the rate that would move the
@@ -83,7 +83,7 @@ def premises(params: Params, scenario: Scenario, runs: Runs) -> list[Comparison]
     v_slip = TRACK_AIM.limit / t_final
     rolling = Tolerance(v_slip, f"rolling without slip: the mean slip speed of the shell point at the contact, i.e. "
                                 f"its slip distance int |v_slip| dt / T, must stay below the {TRACK_AIM.limit:g} m "
-                                f"track budget of the issue over the {t_final:g} s run (budget / duration); a "
+                                f"track aim over the {t_final:g} s run (budget / duration); a "
                                 "shell that slides on the floor leaves the analytic model (peak "
                                 f"{slip.max():.3g} m/s at t = {_at(m, int(np.argmax(slip)), 1):.4g} s)")
     side = m["side_slip_rate"][1:]

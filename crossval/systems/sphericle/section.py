@@ -25,24 +25,41 @@ def _find(records, scenario, reference, candidate, metric):
                  == (scenario, reference, candidate, metric)), None)
 
 
+#: scenario -> (reference, candidate, metric, quantity, unit): each headline is the scenario's raw
+#: twin against the analytic model over the whole run (the Richardson records are cases)
+HEADLINES = {
+    "turning": (ANALYTIC, MUJOCO, "track_max_abs_m", "floor track of the contact point, max |Δ| dynamic "
+                "model vs twin", "m"),
+    "straight": (ANALYTIC, MUJOCO, "shell_x_max_abs_m", "shell position, max |Δ| dynamic model vs twin", "m"),
+    "kinematic": (KINEMATIC, MUJOCO, "track_max_abs_m", "floor track, max |Δ| kinematic model (eq. 3) vs twin",
+                  "m"),
+    "free_swing": (ANALYTIC, MUJOCO, "track_max_abs_m", "floor track, max |Δ| dynamic model vs twin", "m"),
+}
+
+#: the reason of the integrator-bound anchors (the paper gives no numbers)
+BOUND_REASON = ("the paper prints no numbers: our aim is the twin's own first-order integrator error on this "
+                "run (1.5 x the step-doubling estimate |obs(2 dt) - obs(dt)|) plus the contact penetration's "
+                "floor, so a modelling error larger than the integrator's shows")
+
+
 def headlines(result) -> list[Headline]:
-    """One landing-table row per scenario that ran."""
-    recs = result.records
-    rows = [("turning", ANALYTIC, MUJOCO, "track_8s_max_abs_m", "floor track over 8 s, max", "m",
-             f"issue aim: {TRACK_AIM.limit:g} m"),
-            ("straight", ANALYTIC, RICHARDSON, "shell_x_max_abs_m",
-             "shell position vs dt -> 0 twin (Richardson), max", "m", "0.1 x step-doubling est + 1.5 x contact floor"),
-            ("kinematic", KINEMATIC, "mujoco(tilt-corrected)", "track_max_abs_m",
-             "kinematic model (eq. 3) vs twin, tilt-corrected track, max", "m", "1.5 x contact floor"),
-            ("free_swing", ANALYTIC, RICHARDSON, "track_max_abs_m",
-             "free swing vs dt -> 0 twin (Richardson), track, max", "m",
-             "0.1 x step-doubling est + 1.5 x contact floor")]
+    """One landing-table row per scenario that ran: the whole run, raw, against its anchor."""
     out = []
-    for scenario, ref, cand, metric, quantity, unit, anchor in rows:
-        r = _find(recs, scenario, ref, cand, metric)
-        if r is not None:
-            tol = "" if r.tolerance is None else f" (tolerance {r.tolerance:.3g} {unit})"
-            out.append(Headline(NAME, scenario, quantity, r.value, unit, anchor + tol))
+    for scenario, (ref, cand, metric, quantity, unit) in HEADLINES.items():
+        r = _find(result.records, scenario, ref, cand, metric)
+        if r is None:
+            continue
+        duration = result.scenarios[scenario].scenario.t_final
+        if scenario == "turning":
+            out.append(Headline.of(r, quantity, unit, f"our aim: ≤ {TRACK_AIM.limit:g} m", "aim", duration,
+                                   reason=TRACK_AIM.reason))
+        elif scenario == "kinematic":
+            out.append(Headline.of(r, quantity, unit, "our aim: 1.5 x ρ x the cart's largest tilt", "aim",
+                                   duration, reason="the kinematic model ignores the cart's tilt, which moves "
+                                   "the contact point by up to ρ x tilt; the tilt-corrected comparison is a case"))
+        else:
+            out.append(Headline.of(r, quantity, unit, "our aim: the integrator's error bound on this run", "aim",
+                                   duration, reason=BOUND_REASON))
     return out
 
 
@@ -58,11 +75,14 @@ def _parameters(p) -> list[str]:
 def _findings(result) -> list[str]:
     recs = result.records
     out = []
-    track = _find(recs, "turning", ANALYTIC, MUJOCO, "track_8s_max_abs_m")
+    track = _find(recs, "turning", ANALYTIC, MUJOCO, "track_max_abs_m")
+    track8 = _find(recs, "turning", ANALYTIC, MUJOCO, "track_8s_max_abs_m")
     order = _find(recs, "turning", ANALYTIC, "mujoco(dt sweep)", "convergence_order")
     if track is not None:
-        text = (f"Turning scenario: the floor tracks agree to {track.value:.2g} m over 8 s "
-                f"({'meets' if track.passed else 'MISSES'} the {TRACK_AIM.limit:g} m aim)")
+        text = (f"Turning scenario: the floor tracks agree to {track.value:.2g} m over the whole run "
+                f"({'meets' if track.passed else 'misses'} our {TRACK_AIM.limit:g} m aim"
+                + (f"; {track8.value:.2g} m over the first 8 s, where the aim was first stated" if track8 else "")
+                + ")")
         if order is not None:
             text += (f"; the difference is first order in the MuJoCo timestep (slope {order.value:.2f}), i.e. "
                      "integrator error, not modelling")
@@ -112,8 +132,8 @@ def section(result) -> SectionText:
         "sampled at the period midpoints.",
         "* **Tolerances.** dt-limited comparisons are judged against 1.5 x (step-doubling estimate |obs(2dt) - "
         "obs(dt)| + contact floor), and sharply against the Richardson-extrapolated twin 2 obs(dt) - obs(2dt) with "
-        "0.1 x the estimate + 1.5 x the contact floor (delta/rho of the accumulated motion); the issue's aim "
-        f"({TRACK_AIM.limit:g} m over 8 s) stays fixed.", ""] + _findings(result)
+        "0.1 x the estimate + 1.5 x the contact floor (delta/rho of the accumulated motion); our track aim "
+        f"({TRACK_AIM.limit:g} m over the whole turning run) stays fixed: " + TRACK_AIM.reason + ".", ""] + _findings(result)
     lines += ["### Figures", ""]
     for f in figure_names(result):
         lines += [f"![{FIGURES[f]}]({f})", ""]
