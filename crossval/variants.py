@@ -2,7 +2,10 @@
 
 Each file is recognised by its required names and run with its system's
 quick cross-validation of every scenario.  A file the analytic model cannot
-represent is listed as outside the analytic model, with the reason.
+represent is listed as outside the analytic model, with the reason, and counted:
+it has a case (:func:`refused_case`, verdict ``outside``).  A file meant to be
+outside says so on a header line ``EXPECTED: outside`` (:func:`expected_outside`):
+its outside cases carry ``expected``, shown "outside, as expected".
 """
 from __future__ import annotations
 
@@ -10,6 +13,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .core.errors import OutsideAnalyticModel
+from .core.records import CaseRecord
 from .core.harness import Plan, plan, run_many
 from .core.resources import model_path
 from .systems import get_system, recognise
@@ -25,6 +29,23 @@ def declared(path: Path) -> str:
         if "VARIANT" in line:
             return line.split(":", 1)[-1].strip()
     return ""
+
+
+def expected_outside(path: Path) -> bool:
+    """Whether the file declares, on a header line ``EXPECTED: outside ...``, that it is meant to be
+    outside the analytic model (a demonstration of the premise check)."""
+    for line in Path(path).read_text().splitlines():
+        key, _, value = line.strip().partition(":")
+        if key == "EXPECTED":
+            return value.split()[:1] == ["outside"]
+    return False
+
+
+def refused_case(system: str, path: Path, reason: str) -> CaseRecord:
+    """The case of a file refused at load (outside the analytic model): one premise left, none allowed."""
+    return CaseRecord(system, "load", "model_premise", "mjcf", "premises_left_count", 1.0, 0.0, False, 0.0,
+                      "max", f"the analytic model's premises, checked when the file is read: {reason}",
+                      f"variants/{path.name}", True)
 
 
 @dataclass(frozen=True)
@@ -78,20 +99,24 @@ def section(files: list[Path], done: list[tuple[str, list, str | None]], wall: f
              "| verdict |", "|---|---|---|---|---|---|"]
     cases = []
     for f, (system, records, outside) in zip(files, done):
-        cases += [replace(r, model=f"variants/{f.name}") for r in records]
+        meant = expected_outside(f)
+        records = [replace(r, model=f"variants/{f.name}", expected=meant and r.verdict == "outside")
+                   for r in (records if not outside else [refused_case(system, f, outside)])]
+        cases += records
         what = declared(f).replace("|", "\\|")
         if outside:
-            lines.append(f"| {f.stem} | {system} | {what} | - | - | outside the analytic model: "
-                         f"{outside.replace('|', '/')} |")
+            lines.append(f"| {f.stem} | {system} | {what} | - | - | outside the analytic model"
+                         f"{', as expected' if meant else ''}: {outside.replace('|', '/')} |")
             continue
         judged = [r for r in records if r.tolerance and r.bound == "max"]
         tight = max(judged, key=lambda r: r.value / r.tolerance, default=None)
         tight_txt = (f"{tight.scenario} {tight.candidate} {tight.metric} = {tight.value:.2e} / "
                      f"{tight.tolerance:.2e}" if tight else "-")
         ok = sum(r.passed for r in records)
+        left = [r for r in records if r.verdict == "outside"]
         verdict = ("pass" if ok == len(records) else
-                   "outside the analytic model" if any(r.verdict == "outside" for r in records)
-                   else "**FAIL**")
+                   ("outside the analytic model" + (", as expected" if all(r.expected for r in left) else ""))
+                   if left and not any(r.verdict == "fail" for r in records) else "**FAIL**")
         lines.append(f"| {f.stem} | {system} | {what} | {ok}/{len(records)} | {tight_txt} | {verdict} |")
     lines += ["", f"Compute time {wall:.1f} s, summed over the variants' simulations and checks "
               f"(run on one pool of {jobs} process(es), shared with the rest of the report)."]

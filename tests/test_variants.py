@@ -1,12 +1,11 @@
 """Every MJCF in models_xml/variants (and any --variants DIR) is recognised and cross-validated.
 
-Each file is one test per scenario of its system, with that system's
-thresholds.  A file the analytic model cannot represent is reported as
-outside the analytic model, with the reason, as a skip: it is neither a
-disagreement nor a pass.  A shipped file whose header declares it
-"OUTSIDE the analytic model" must be classified so (else the test fails),
-and a file that does not declare it must not be (a regression in the
-parameter reader cannot hide as a skip).
+Each file is one test per scenario of its system, with that system's thresholds.  A file
+the analytic model cannot represent is outside the analytic model, with the reason: its
+verdict is asserted, never skipped.  A file that declares it is meant to be outside
+(a header line ``EXPECTED: outside``) must be classified so, with every such case marked
+expected in the report's cases; a file that does not declare it must not be outside (a
+regression in the parameter reader cannot hide as a skip).
 """
 from __future__ import annotations
 
@@ -15,6 +14,7 @@ import pytest
 from crossval.core.errors import OutsideAnalyticModel
 from crossval.core.harness import run
 from crossval.systems import get_system, recognise
+from crossval.variants import Outside, expected_outside, outcome, section, variant_plans
 
 from conftest import MODELS, spec_set  # noqa: E402
 
@@ -34,24 +34,36 @@ def _run_file(path):
 
 
 def test_variant_cross_validates(variant_file, scenario):
-    declared_outside = "OUTSIDE the analytic model" in variant_file.read_text()
-    shipped = variant_file.parent.resolve() == (MODELS / "variants").resolve()
-    try:
-        result = _run_file(variant_file)
-        if isinstance(result, OutsideAnalyticModel):
-            raise result
-        records = [r for r in result.records if scenario is None or r.scenario == scenario
-                   or r.scenario not in result.scenarios]     # the scenario's and the checks'
-    except OutsideAnalyticModel as exc:
-        if shipped and not declared_outside:
-            pytest.fail(f"shipped variant unexpectedly outside the analytic model: {exc}")
-        if shipped:
-            return                                      # correctly classified, with its reason
-        pytest.skip(f"outside the analytic model: {exc}")
-    assert not declared_outside, "declared outside the analytic model, but it was cross-validated"
+    meant = expected_outside(variant_file)
+    result = _run_file(variant_file)
+    if isinstance(result, OutsideAnalyticModel):
+        assert meant, f"outside the analytic model, and the file does not declare it (EXPECTED: outside): {result}"
+        # the report counts it: one case, verdict outside, marked expected, with the reason
+        refused = Outside(get_system(recognise(variant_file)).name, result.message)
+        (case,) = section([variant_file], [outcome(refused)], 0.0, 1)[0]
+        assert (case.verdict, case.expected, case.premise) == ("outside", True, True)
+        assert result.message in case.note and case.model == f"variants/{variant_file.name}"
+        return
+    records = [r for r in result.records if scenario is None or r.scenario == scenario
+               or r.scenario not in result.scenarios]     # the scenario's and the checks'
+    left = [r for r in records if r.verdict == "outside"]
+    if meant:
+        assert left, "declared outside the analytic model (EXPECTED: outside), but it was cross-validated"
+        return
+    assert not left, "\n".join(f"outside: {r.candidate} {r.metric} = {r.value:.3e} ({r.note})" for r in left)
     failed = [f"{r.candidate} vs {r.reference}: {r.metric} = {r.value:.3e} (tolerance {r.tolerance})"
               for r in records if not r.passed]
     assert records and not failed, "\n".join(failed)
+
+
+def test_shipped_outside_variant_is_counted_as_expected():
+    """The report's variants: the refused file has its case, outside and expected; the others none."""
+    planned = [(f, e) for f, e in variant_plans() if f.name == "offset_pendulum.xml"]
+    assert len(planned) == 1 and expected_outside(planned[0][0])
+    cases, prose, _ = section([planned[0][0]], [outcome(planned[0][1])], 0.0, 1)
+    assert [(c.scenario, c.verdict, c.expected) for c in cases] == [("load", "outside", True)]
+    assert "outside the analytic model, as expected" in prose
+    assert not any(expected_outside(f) for f in (MODELS / "variants").glob("*.xml") if f != planned[0][0])
 
 
 def test_outside_variant_is_recognised_and_named():

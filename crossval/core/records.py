@@ -6,7 +6,8 @@ The JSON layout of a record is a stable interface (other tools read
     {"system": str, "scenario": str, "reference": str, "candidate": str,
      "metric": str, "value": float, "tolerance": float | null,
      "passed": bool, "wall_s": float, "bound": "max" | "min", "note": str,
-     "model": str, "premise": bool, "verdict": "ok" | "fail" | "info" | "outside"}
+     "model": str, "premise": bool, "expected": bool,
+     "verdict": "ok" | "fail" | "info" | "outside"}
 
 ``tolerance`` is ``None`` for figures that are reported but not judged (for
 example an observed convergence order).  ``bound = "min"`` turns the
@@ -14,7 +15,9 @@ tolerance into a lower bound: the deliberately wrong *excess* variant must
 differ from the correct model by at least that much.  ``note`` is the reason
 of the tolerance.  A *premise* record (``reference = "scenario_premise"`` and
 the like) that fails has the verdict ``"outside"``: the run left the analytic
-model's assumptions, which is neither a pass nor a disagreement.
+model's assumptions, which is neither a pass nor a disagreement.  ``expected`` marks an
+outside case that its file declares it is meant to be (a demonstration of the premise check):
+shown as "outside, as expected" and not counted against the exit status.
 """
 from __future__ import annotations
 
@@ -83,6 +86,8 @@ class CaseRecord:
     model: str = ""
     #: the record judges a premise of the analytic model (slip, lift-off, ...)
     premise: bool = False
+    #: an outside case its file declares it is meant to be (``EXPECTED: outside``)
+    expected: bool = False
 
     @property
     def verdict(self) -> str:

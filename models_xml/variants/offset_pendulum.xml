@@ -1,5 +1,6 @@
 <!--
   VARIANT offset_pendulum: pendulum COM moved 2 cm off the arm axis: OUTSIDE the analytic model (the derivation assumes the COM on the arm through the joint), kept to show how such a file is reported.
+  EXPECTED: outside (a demonstration of the premise check: the report shows it as outside, as expected)
   (copied from ../shell_pendulum.xml; only the numbers named here differ)
 
   Pendulum-driven ball robot, forward motion only (planar twin).
