@@ -62,6 +62,19 @@ def _table(records) -> str:
     return "\n".join("  ".join(c.ljust(w) for c, w in zip(row, widths)) for row in rows)
 
 
+def _closing(cases) -> str:
+    """``12 ok, 3 informational, 0 fail, 1 outside (1 as expected) of 16 cases``: every verdict apart.
+
+    ``cases`` are records or their JSON dictionaries.
+    """
+    get = (lambda c, k: c[k]) if cases and isinstance(cases[0], dict) else getattr  # noqa: E731
+    verdicts = [get(c, "verdict") for c in cases]
+    expected = sum(get(c, "verdict") == "outside" and get(c, "expected") for c in cases)
+    out = (f"{verdicts.count('ok')} ok, {verdicts.count('info')} informational, {verdicts.count('fail')} fail, "
+           f"{verdicts.count('outside')} outside")
+    return out + (f" ({expected} as expected)" if expected else "") + f" of {len(cases)} cases"
+
+
 def _check_out(out: Path) -> None:
     """The cheap checks of an output folder, before any model is loaded (the full ones follow)."""
     if out.exists() and not out.is_dir():
@@ -184,9 +197,8 @@ def _run(args, progress) -> int:
     if args.json:
         from .core.atomic import atomic_write_text
         atomic_write_text(args.json, json.dumps({"cases": [r.to_json() for r in records]}, indent=1))
-    failed = [r for r in records if not r.passed]
     outside = [r for r in records if r.verdict == "outside"]
-    print(f"{len(records) - len(failed)} passed, {len(failed)} failed")
+    print(_closing(records))
     for r in outside:
         print(f"crossval: outside the analytic model: {r.scenario}: {r.candidate} "
               f"{r.metric} = {r.value:.3e} (premise: {r.note})", file=sys.stderr)
@@ -209,14 +221,20 @@ def _report(args, progress) -> int:
         data = write(report, out.staging)
         out.commit()
     progress.close()
-    n = len(data["cases"])
-    bad = [c for c in data["cases"] if not c["passed"]]
-    print(f"wrote {args.out}/report.md, index.html, summary.json: {n - len(bad)} of {n} cases pass "
+    cases = data["cases"]
+    failed = [c for c in cases if c["verdict"] == "fail"]
+    outside = [c for c in cases if c["verdict"] == "outside" and not c.get("expected")]
+    print(f"wrote {args.out}/report.md, index.html, summary.json: {_closing(cases)} "
           f"({data['wall_s']:.1f} s)")
-    for c in bad:
+    for c in failed + outside:
         print(f"  {c['verdict'].upper()} {c['system']}/{c['scenario']}: {c['candidate']} vs "
-              f"{c['reference']} {c['metric']} = {c['value']:.3e} (tolerance {c['tolerance']})")
-    return 1 if bad else 0
+              f"{c['reference']} {c['metric']} = {c['value']:.3e} (tolerance {c['tolerance']})"
+              + (f" [{c['model']}]" if c.get("model") else ""))
+    for h in data["headlines"]:
+        if h["met"] is False:
+            print(f"  headline misses its anchor: {h['system']}/{h['scenario']}: {h['quantity']} = "
+                  f"{h['value']:.3g} {h['unit']}, margin {h['margin']:.3g} against {h['anchor']}")
+    return 3 if outside else 1 if failed else 0
 
 
 def _animate(args, progress) -> int:
@@ -228,6 +246,10 @@ def _animate(args, progress) -> int:
         width, height = (int(v) for v in args.size.lower().split("x"))
     except ValueError:
         raise UsageError(f"--size {args.size!r}: expected WIDTHxHEIGHT, e.g. 480x360") from None
+    from .core.animate import MIN_HEIGHT, MIN_WIDTH
+    if width < MIN_WIDTH or height < MIN_HEIGHT:
+        raise UsageError(f"--size {args.size}: below the smallest usable frame, {MIN_WIDTH}x{MIN_HEIGHT} "
+                         "(the view, its text and the difference strip need the room)")
     if args.fps <= 0 or (args.max_frames is not None and args.max_frames < 1):
         raise UsageError("--fps and --max-frames must be positive")
     system = get_system(args.system)

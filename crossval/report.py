@@ -28,7 +28,8 @@ def anchor(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_-]", "-", name)
 
 
-def system_section(result: RunResult, out_dir: Path, animations=(), jobs: int = 1) -> Section:
+def system_section(result: RunResult, out_dir: Path, animations=(), jobs: int = 1,
+                   posters=None, captions=None) -> Section:
     """Run the system's figures and prose into a report section.
 
     A system that lists its figures as parts (:meth:`System.figure_parts`) gets them drawn
@@ -40,29 +41,31 @@ def system_section(result: RunResult, out_dir: Path, animations=(), jobs: int = 
     figs = draw_parts(parts, out_dir, jobs) if parts else system.figures(result, out_dir)
     text = system.section(result)
     return Section(system.name, system.title, anchor(system.name), text.prose, result.records,
-                   result.checks.errata, text.headlines, figs, list(animations), result.wall_s)
+                   result.checks.errata, text.headlines, figs, list(animations), result.wall_s,
+                   dict(posters or {}), dict(captions or {}))
 
 
-def _clip(system, result, out_dir: Path, log) -> list[str]:
-    """One short clip of the system's animated scenario (its finished run, not a re-run)."""
-    from .animation import REPORT_FRAMES, render
+def _clip(system, result, out_dir: Path, log) -> tuple[list[str], dict, dict]:
+    """One short clip of the system's animated scenario (its finished run, not a re-run), with a
+    poster frame: ``(names, posters, captions)``."""
+    from .animation import REPORT_FRAMES, caption, render
     sc = system.animated_scenario
     if sc is None or sc not in result.scenarios:
-        return []
-    name = f"{system.name}_{sc}.mp4"
+        return [], {}, {}
+    name, poster = f"{system.name}_{sc}.mp4", f"{system.name}_{sc}_poster.png"
     t0 = time.perf_counter()
     try:
-        info = render(system, result, sc, out_dir / name, max_frames=REPORT_FRAMES)
+        info = render(system, result, sc, out_dir / name, max_frames=REPORT_FRAMES, poster=out_dir / poster)
     except (RuntimeError, ImportError, OSError) as exc:    # no headless OpenGL, no encoder
         from .core.errors import UsageError
         raise UsageError(f"--animations: rendering {system.name} failed ({' '.join(str(exc).split())}); "
                          "it needs headless OpenGL (MUJOCO_GL=egl or osmesa): run without "
                          "--animations, or install it") from None
     if info is None:
-        return []
+        return [], {}, {}
     if log:
         log(f"{system.name}: animation {info.n_frames} frames in {time.perf_counter() - t0:.1f} s")
-    return [name]
+    return [name], {name: poster}, {name: caption(system, sc, info)}
 
 
 def environment() -> dict[str, str]:
@@ -118,9 +121,9 @@ def build(names, out_dir: Path, *, jobs: int, variants: bool, progress=None, log
             return
         if isinstance(result, BaseException):
             raise result
-        clips = _clip(systems[i], result, out_dir, log) if animations else []
+        clips, posters, captions = _clip(systems[i], result, out_dir, log) if animations else ([], {}, {})
         t0 = time.perf_counter()
-        sections[i] = system_section(result, out_dir, clips, jobs)
+        sections[i] = system_section(result, out_dir, clips, jobs, posters, captions)
         if log:
             log(f"{names[i]}: {result.wall_s:.1f} s of simulation and checks, figures "
                 f"{time.perf_counter() - t0:.1f} s")
@@ -137,7 +140,7 @@ def build(names, out_dir: Path, *, jobs: int, variants: bool, progress=None, log
                                      sum(r.wall_s for r in variant_results.values()
                                          if not isinstance(r, BaseException)), jobs)
         out.append(Section("variants", "Parameter variants", "variants", prose, cases, [],
-                           [], [], [], wall))
+                           [], [], [], wall, per_file=True))
     return Report(TITLE, out, environment(), time.perf_counter() - start,
                   [s.citation for s in systems])
 

@@ -1,6 +1,7 @@
 """The report renderer: escaping, summary counts, grouping, open failing groups, table shapes."""
 from __future__ import annotations
 
+import html
 import re
 from html.parser import HTMLParser
 
@@ -28,7 +29,7 @@ class Page(HTMLParser):
         if "id" in a:
             self.ids.add(a["id"])
         self.urls += [a[k] for k in ("src", "href") if k in a]
-        if tag == "details":
+        if tag == "details" and "id" in a:
             self.details[a["id"]] = "open" in a
         elif tag == "table":
             self.tables.append({"class": a.get("class", ""), "rows": []})
@@ -67,7 +68,8 @@ def _report(**section) -> Report:
     kw = dict(system="ball", title="Ball <robot>", anchor="ball",
               prose="### Hello\n\nSome **bold** and `a|b **c**`.\n\n| a | b |\n|---|---|\n| x \\| y | 2 |\n",
               cases=_cases(), errata=[Erratum("ball", "paper", "eq 3", NASTY, "x & y", "erratum", "num")],
-              headlines=[Headline("ball", "open_loop", "ball position", 1.234e-10, "m", "paper: < 2e-8 m")],
+              headlines=[Headline("ball", "open_loop", "ball position", 1.234e-10, "m", "paper: < 2e-8 m", 2e-8,
+                                  "paper", "the paper's own figure", (0.0, 10.0), 10.0)],
               figures=["f.png"], animations=["roll.gif", "roll.mp4"], wall_s=5.0)
     kw.update(section)
     return Report("Cross-validation & co", [Section(**kw)], {"MuJoCo": "3.3"}, 6.0, ["A. Author, Title, 2020."])
@@ -110,14 +112,16 @@ def test_summary_table_in_both_pages():
     page = Page(render_html(r))
     (summary,) = page.table("summary sortable")
     head, *body = summary
-    assert head[5:9] == ["ok", "FAIL", "outside", "informational"]
+    assert head == ["system", "scenario", "headline", "value", "unit", "anchor", "kind", "margin", "ok", "FAIL",
+                    "outside", "informational", "time [s]", "verdict"]
     assert [row[1] for row in body] == ["open_loop", "closed_loop", "convergence", "contact"]
-    assert [row[5:9] for row in body] == [["2", "0", "0", "1"], ["0", "1", "0", "1"],
-                                          ["0", "1", "0", "1"], ["0", "0", "1", "0"]]
+    assert [row[8:12] for row in body] == [["2", "0", "0", "1"], ["0", "1", "0", "1"],
+                                           ["0", "1", "0", "1"], ["0", "0", "1", "0"]]
     assert [row[-1] for row in body] == ["ok", "FAIL", "FAIL", "outside"]
-    assert body[0][2:5] == ["ball position", "1.23e-10 m", "paper: < 2e-8 m"]
+    assert body[0][2:8] == ["ball position", "1.23e-10", "m", "paper: < 2e-8 m", "paper", "0.00617 (meets)"]
     (md_summary, *_) = _md_tables(render_markdown(r))
-    assert [row[5:9] for row in md_summary[1:]] == [row[5:9] for row in body]
+    assert [row[8:12] for row in md_summary[1:]] == [row[8:12] for row in body]
+    assert [html.unescape(c) for c in md_summary[1][2:8]] == body[0][2:8]
     assert "8 cases: 2 ok, 2 FAIL, 1 outside, 3 informational" in render_markdown(r)
 
 
@@ -158,15 +162,15 @@ def test_grouping_and_failing_group_open():
     groups = page.table("cases sortable")
     assert [{row[0] for row in g[1:]} for g in groups] == [{"open_loop"}, {"closed_loop"},
                                                            {"convergence"}, {"contact"}]
-    assert groups[0][0] == ["scenario", "reference", "candidate", "metric", "value", "tolerance",
+    assert groups[0][0] == ["scenario", "reference", "candidate", "metric", "value", "unit", "tolerance",
                             "verdict", "reason"]
-    assert [row[4:7] for row in groups[0][1:]] == [["1.23e-10", "≤ 1e-08", "ok"], ["0.3", "≥ 0.01", "ok"],
-                                                   ["2", "-", "-"]]
-    assert groups[3][1][6] == "outside"
+    assert [row[4:8] for row in groups[0][1:]] == [["1.23e-10", "m", "≤ 1e-08", "ok"], ["0.3", "m", "≥ 0.01", "ok"],
+                                                   ["2", "", "-", "-"]]
+    assert groups[3][1][7] == "outside"
     text = render_html(r)
     assert text.split("<h3>Cases</h3>")[1].count('<tr class="fail">') == 2   # the FAIL rows are marked
     assert text.split("<h3>Cases</h3>")[0].count('<tr class="fail">') == 2   # and so are the summary's
-    assert "#### closed_loop: 0 ok, 1 FAIL, 1 informational" in render_markdown(r)
+    assert "<details open><summary>closed_loop: 0 ok, 1 FAIL, 1 informational</summary>" in render_markdown(r)
 
 
 def test_model_column_only_where_set():
@@ -185,7 +189,7 @@ def test_links_reach_anchors_and_nothing_is_external():
     assert sorted(u for u in page.urls if not u.startswith("#")) == ["f.png", "roll.gif", "roll.mp4"]
     text = render_html(r)
     assert "<link" not in text and "http" not in text
-    assert '<video src="roll.mp4" controls loop muted>' in text
+    assert '<video src="roll.mp4" controls loop muted preload="metadata">' in text
     md_text = render_markdown(r)
     for target in re.findall(r"\]\(#([^)]+)\)", md_text):
         assert f'<a id="{target}"></a>' in md_text
@@ -220,3 +224,87 @@ def test_refusals():
     twins = [judge("ball", name, "r", "c", "m", 1.0, 2.0, 0.1) for name in ("a b", "a-b")]
     with pytest.raises(ValueError, match="share an anchor"):
         render_html(_report(cases=twins))
+
+
+def test_each_figure_shown_once():
+    """A figure the prose embeds is not shown again from the section's figure list."""
+    r = _report(prose="Text.\n\n![the figure](f.png)\n", figures=["f.png", "g.png"])
+    text = render_html(r)
+    assert text.count('src="f.png"') == 1 and text.count('src="g.png"') == 1
+    assert render_markdown(r).count("(f.png)") == 1
+
+
+def test_bold_around_code_is_rendered():
+    """Markdown bold that holds a code span is bold, with no literal ** left."""
+    out = md.inline("**What limits it (measured by `explain.py`).** Text and `a**b`")
+    assert out == "<b>What limits it (measured by <code>explain.py</code>).</b> Text and <code>a**b</code>"
+
+
+def test_errata_collapsed_real_first_formulas_readable():
+    errata = [Erratum("ball", "paper", f"A{i}", "R**2", "R**2", "agrees", "same") for i in range(3)]
+    errata.insert(2, Erratum("ball", "paper", "eq 9", "x**2", "2*x", "erratum", "differs"))
+    page_text = render_html(_report(errata=errata))
+    (rows,) = Page(page_text).table("errata sortable")
+    assert [r[1] for r in rows[1:]] == ["eq 9", "A0", "A1", "A2"] and rows[1][2] == "x^2"
+    assert '<details class="errata"><summary>errata table: 1 erratum, 3 agree' in page_text
+    assert '<tr class="erratum">' in page_text
+    text = render_markdown(_report(errata=errata))
+    assert "<details><summary>errata table: 1 erratum, 3 agree" in text and "**2" not in text
+
+
+def test_expected_outside_counted_and_shown():
+    """An outside case meant to be outside is counted, shown "outside, as expected", and its group
+    stays closed; an unexpected one opens its group."""
+    meant = CaseRecord("ball", "load", "model_premise", "mjcf", "premises_left_count", 1.0, 0.0, False, 0.0,
+                       "max", "COM off the arm", "variants/off.xml", True, True)
+    n = count([meant])
+    assert (n.outside, n.expected, n.verdict) == (1, 1, "outside, as expected")
+    assert n.text() == "0 ok, 0 FAIL, 1 outside (1 as expected), 0 informational"
+    assert count([meant, _cases()[-1]]).verdict == "outside"
+    page = render_html(_report(cases=[meant]))
+    assert "outside, as expected" in page and 'data-default-open="false"' in page
+
+
+def test_per_file_section_one_summary_row_per_file():
+    """The variants: one landing-table row per model file (its scenarios collapsed inside), the
+    tightest case as its figure, and the cases grouped per file."""
+    cases = [judge("ball", sc, "analytic", "mujoco", "x_max_abs_m", v, 1e-3, 0.1)
+             for sc, v in (("a", 1e-4), ("b", 5e-4))]
+    cases = [CaseRecord(**{**c.__dict__, "model": f"variants/{f}"}) for c, f in zip(cases * 2, ["p.xml"] * 2
+                                                                                      + ["q.xml"] * 2)]
+    r = Report("R", [Section("variants", "Variants", "variants", "", cases, [], [], [], [], 1.0, per_file=True)],
+               {}, 1.0, [])
+    rows = summary_rows(r)
+    assert [(x.key, len(x.groups)) for x in rows] == [("variants/p.xml", 2), ("variants/q.xml", 2)]
+    (summary,) = Page(render_html(r)).table("summary sortable")
+    assert [row[1].split("a:")[0] for row in summary[1:]] == ["p.xml", "q.xml"]
+    assert summary[1][2] == "tightest case: x_max_abs_m (b)" and summary[1][7] == "0.5"
+    page = Page(render_html(r))
+    assert {"variants-p", "variants-q"} <= page.ids
+
+
+def test_headline_must_be_the_whole_run():
+    late = Headline("ball", "open_loop", "q", 1.0, "m", "a", 2.0, "aim", "why", (0.0, 8.0), 10.0)
+    with pytest.raises(ValueError, match="whole run on the raw signal"):
+        render_html(_report(headlines=[late]))
+    filtered = Headline("ball", "open_loop", "q", 1.0, "m", "a", 2.0, "aim", "why", (0.0, 10.0), 10.0, "low-pass")
+    with pytest.raises(ValueError, match="whole run on the raw signal"):
+        render_markdown(_report(headlines=[filtered]))
+    with pytest.raises(ValueError, match="anchor_kind"):
+        Headline("ball", "open_loop", "q", 1.0, "m", "a", 2.0, "ours")
+    h = Headline("ball", "open_loop", "q", 3.0, "m", "a", 2.0, "aim", "why", (0.0, 10.0), 10.0)
+    assert h.to_json() | {} == {"system": "ball", "scenario": "open_loop", "quantity": "q", "value": 3.0,
+                                "unit": "m", "tolerance": 2.0, "margin": 1.5, "bound": "max", "met": False,
+                                "anchor": "a", "anchor_kind": "aim", "reason": "why", "window_s": [0.0, 10.0],
+                                "duration_s": 10.0, "filter": None}
+
+
+def test_legend_reasons_and_missed_headline_in_the_totals():
+    h = Headline("ball", "open_loop", "ball position", 3e-8, "m", "our aim: < 2e-8 m", 2e-8, "aim",
+                 "because we say so", (0.0, 10.0), 10.0)
+    r = _report(headlines=[h])
+    text = render_html(r)
+    assert "outside, as expected" in text and "informational: reported, not judged" in text
+    assert "because we say so" in text and "1.5 (misses)" in text
+    assert "Headlines: 0 of 1 meet their anchor; missed: ball open_loop (1.5 x)." in render_markdown(r)
+    assert "issue" not in text.lower()

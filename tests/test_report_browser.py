@@ -3,9 +3,12 @@
 Chromium is driven through ``--remote-debugging-pipe`` (file descriptors 3
 and 4, NUL-separated JSON), so the test needs no Python package beyond the
 standard library.  It checks what a reader would see: a screenshot that is
-not blank, every image decoded (``naturalWidth > 0``), no console error, no
-uncaught exception and no failed resource load, and that sorting and
-filtering the case tables work.  The negative tests show each check failing
+not blank, every image decoded (``naturalWidth > 0``) and none shown twice, no
+console error, no uncaught exception and no failed resource load, no literal
+``**`` and no "issue" in the text, that sorting (``-`` last either way),
+filtering (its counts follow) and the summary's links (they open their group)
+work, and, on the report ``crossval report --animations`` writes, that the
+clip's poster frame shows the analytic ghost on the twin.  The negative tests show each check failing
 on a page built to fail it.
 
 ``.ci/install-chromium`` installs the Debian package; the tests are skipped
@@ -22,6 +25,7 @@ import select
 import shutil
 import subprocess
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib.image as mpimg
@@ -166,6 +170,20 @@ def images_not_loaded(browser: Browser) -> list[str]:
     return [src for src, complete, width in imgs if not (complete and width > 0)]
 
 
+def images_shown_twice(browser: Browser) -> list[str]:
+    """Image files shown more than once on the page (a figure embedded by the prose and again)."""
+    srcs = browser.evaluate("[...document.images].map(i => i.src)")
+    return sorted({s for s in srcs if srcs.count(s) > 1})
+
+
+def text_problems(browser: Browser) -> list[str]:
+    """Literal Markdown bold marks or the word "issue" in the text a reader sees."""
+    text = browser.evaluate("document.body.innerText")
+    out = ["literal ** in: " + text[max(i - 40, 0):i + 40] for i in [text.find("**")] if i >= 0]
+    low = text.lower()
+    return out + ["'issue' in: " + text[max(i - 40, 0):i + 40] for i in [low.find("issue")] if i >= 0]
+
+
 def blank_reason(shot: np.ndarray) -> str:
     """Why a screenshot counts as blank ('' when it is not): one colour, or almost only background."""
     rgb = np.round(shot[..., :3] * 255).astype(np.uint32).reshape(-1, 3)
@@ -199,6 +217,7 @@ def _gif(path: Path) -> None:
 
 def _report(tmp_path: Path) -> Report:
     _figure(tmp_path / "ball_open_loop.png")
+    _figure(tmp_path / "ball_extra.png")
     _gif(tmp_path / "ball_roll.gif")
     ball = [judge("ball", "open_loop", "analytic_C", "mujoco_planar", "ball_position_max_abs_m",
                   1.5e-10, 1e-8, 0.4, note="paper's Matlab vs Adams agreement"),
@@ -211,16 +230,26 @@ def _report(tmp_path: Path) -> Report:
                  note="capsule jitter band"),
            CaseRecord("butterfly", "pulse", "scenario_premise", "mujoco", "rolling_margin", 0.2,
                       0.5, False, 1.2, "min", "N > m g / 2", "", True)]
-    errata = [Erratum("butterfly", "Surov et al., eq. (12)", "rolling term", "rho (w_b - th') = |ds/dt|",
+    errata = [Erratum("butterfly", "Murad, eq. (5.1)", "mass", "m**2", "m**2", "agrees", "same"),
+              Erratum("butterfly", "Surov et al., eq. (12)", "rolling term", "rho (w_b - th') = |ds/dt|",
                       "rho (w_b - th') = ds_p/dt", "erratum", "dynamic: outline rule misses by mm; a < b & c")]
+    variants = [replace(judge("ball", "open_loop", "analytic_C", "mujoco_planar", "ball_position_max_abs_m",
+                              v, 1e-8, 0.2), model=f"variants/{f}") for f, v in (("heavy.xml", 4e-9),
+                                                                                ("heavy.xml", 5e-9),
+                                                                                ("long.xml", 2e-9))]
+    variants.append(CaseRecord("ball", "load", "model_premise", "mjcf", "premises_left_count", 1.0, 0.0, False,
+                               0.0, "max", "COM off the arm", "variants/offset.xml", True, True))
+    head = Headline("ball", "open_loop", "ball position, max |Δ| to analytic C", 1.5e-10, "m",
+                    "paper (Matlab vs Adams): < 2e-8 m", 2e-8, "paper", "the paper's own figure", (0.0, 10.0), 10.0)
     sections = [
         Section("ball", "Pendulum-driven ball robot", "ball",
-                "### Setup\n\nThe **planar** twin and `mujoco_contact`.\n\n| a | b |\n|---|---|\n| x \\| y | 2 |\n",
-                ball, [], [Headline("ball", "open_loop", "ball position, max |Δ| to analytic C",
-                                    1.5e-10, "m", "paper (Matlab vs Adams): < 2e-8 m")],
-                ["ball_open_loop.png"], ["ball_roll.gif"], 3.1),
+                "### Setup\n\nThe **planar** twin and `mujoco_contact`, **bold with `code`**.\n\n"
+                "| a | b |\n|---|---|\n| x \\| y | 2 |\n\n![the figure](ball_open_loop.png)\n",
+                ball, [], [head], ["ball_open_loop.png", "ball_extra.png"], ["ball_roll.gif"], 3.1),
         Section("butterfly", "Butterfly robot", "butterfly", "Frame and ball on a plate.", fly, errata,
-                [Headline("butterfly", "pulse", "spin rms", 4e-4, "rad/s", "model 1")], [], [], 1.4)]
+                [Headline("butterfly", "pulse", "spin rms", 4e-4, "rad/s", "our aim", 1e-4, "aim", "a reason",
+                          (0.0, 1.6), 1.6)], [], [], 1.4),
+        Section("variants", "Variants", "variants", "Files.", variants, [], [], [], [], 0.6, per_file=True)]
     return Report("Cross-validation report", sections, {"MuJoCo": "3.3.0", "Python": "3.11"}, 4.6,
                   ["P. Ylikorpi et al., Dynamic modeling of a pendulum-driven ball robot, 2017."])
 
@@ -246,19 +275,31 @@ def test_page_is_not_blank(page):
 
 
 def test_every_image_loads(page):
-    assert page.evaluate("document.images.length") == 2      # the PNG figure and the GIF
+    assert page.evaluate("document.images.length") == 3      # two PNG figures and the GIF
     assert images_not_loaded(page) == []
+
+
+def test_no_image_twice(page):
+    assert images_shown_twice(page) == []
+
+
+def test_text_has_no_literal_bold_marks_nor_issue_wording(page):
+    assert text_problems(page) == []
 
 
 def test_no_console_errors(page):
     assert page.problems() == []
 
 
-def test_errata_cell_with_pipe_is_one_cell(page):
+def test_errata_collapsed_real_first_and_pipe_in_one_cell(page):
     rows = page.evaluate("[...document.querySelectorAll('table.errata tbody tr')]"
                          ".map(r => [...r.cells].map(c => c.textContent))")
     assert rows == [["Surov et al., eq. (12)", "rolling term", "rho (w_b - th') = |ds/dt|",
-                     "rho (w_b - th') = ds_p/dt", "erratum", "dynamic: outline rule misses by mm; a < b & c"]]
+                     "rho (w_b - th') = ds_p/dt", "erratum", "dynamic: outline rule misses by mm; a < b & c"],
+                    ["Murad, eq. (5.1)", "mass", "m^2", "m^2", "agrees", "same"]]
+    assert page.evaluate("document.querySelector('details.errata').open") is False
+    assert page.evaluate("getComputedStyle(document.querySelector('table.errata tr.erratum td'))"
+                         ".backgroundColor") == "rgb(253, 228, 228)"
 
 
 def test_summary_links_reach_their_sections(page):
@@ -268,8 +309,10 @@ def test_summary_links_reach_their_sections(page):
 
 
 def test_failing_group_is_open(page):
-    state = page.evaluate("Object.fromEntries([...document.querySelectorAll('details')].map(d => [d.id, d.open]))")
-    assert state == {"ball-open_loop": True, "ball-convergence": False, "butterfly-pulse": True}
+    state = page.evaluate("Object.fromEntries([...document.querySelectorAll('details[id]')]"
+                          ".map(d => [d.id, d.open]))")
+    assert state == {"ball-open_loop": True, "ball-convergence": False, "butterfly-pulse": True,
+                     "variants-heavy": False, "variants-long": False, "variants-offset": False}
     fail_rows = page.evaluate("[...document.querySelectorAll('tr.fail')].map(r => r.closest('table').className)")
     assert fail_rows.count("cases sortable") == 1
 
@@ -277,7 +320,8 @@ def test_failing_group_is_open(page):
 def test_verdict_cells_are_red_and_green(page):
     colours = page.evaluate("Object.fromEntries([...document.querySelectorAll('table.summary td.verdict')]"
                             ".map(td => [td.textContent, getComputedStyle(td).backgroundColor]))")
-    assert colours == {"FAIL": "rgb(198, 40, 40)", "-": "rgb(224, 224, 224)", "outside": "rgb(249, 168, 37)"}
+    assert colours == {"FAIL": "rgb(198, 40, 40)", "-": "rgb(224, 224, 224)", "outside": "rgb(249, 168, 37)",
+                       "ok": "rgb(46, 125, 50)", "outside, as expected": "rgb(253, 231, 169)"}
     ok = page.evaluate("getComputedStyle(document.querySelector('table.cases td.v-pass')).backgroundColor")
     assert ok == "rgb(46, 125, 50)"
 
@@ -300,13 +344,43 @@ def test_sorting_by_value(page):
         ["analytic_excess", "mujoco_contact", "mujoco_planar"]
 
 
+def test_descending_sort_keeps_dashes_last(page):
+    values = "[...document.querySelectorAll('table.summary tbody tr')].map(r => r.cells[7].textContent)"
+    click = "document.querySelectorAll('table.summary th')[7].click()"
+    page.evaluate(click)
+    asc = page.evaluate(values)
+    page.evaluate(click)
+    desc = page.evaluate(values)
+    dashes = asc.count("-")
+    assert dashes >= 2 and asc[-dashes:] == ["-"] * dashes and desc[-dashes:] == ["-"] * dashes
+    assert desc[:-dashes] == asc[:-dashes][::-1] and desc[0] == "4 (misses)"
+
+
+def test_summary_link_opens_its_group(page):
+    assert page.evaluate("document.getElementById('ball-convergence').open") is False
+    page.evaluate("document.querySelector('table.summary a[href=\"#ball-convergence\"]').click()")
+    assert page.evaluate("document.getElementById('ball-convergence').open") is True
+    assert page.evaluate("location.hash") == "#ball-convergence"
+    page.evaluate("document.getElementById('ball-convergence').open = false")
+    rows = page.evaluate("[...document.querySelectorAll('table.summary tbody tr')].filter(r => "
+                         "r.cells[0].textContent === 'variants').map(r => r.cells[1].textContent)")
+    assert [r.split(".xml")[0] for r in rows] == ["heavy", "long", "offset"]   # one row per file
+
+
 def test_filter_box(page):
     visible = ("[...document.querySelectorAll('#ball table.cases tbody tr')].filter(r => r.checkVisibility())"
                ".map(r => r.cells[2].textContent)")
+    counts = ("Object.fromEntries([...document.querySelectorAll('#ball details.cases')]"
+              ".map(d => [d.id, d.querySelector('.counts').textContent]))")
+    before = page.evaluate(counts)
+    assert before == {"ball-open_loop": "2 ok, 1 FAIL, 0 informational",
+                      "ball-convergence": "0 ok, 0 FAIL, 1 informational"}
     page.evaluate("document.querySelector('#ball input.filter').focus()")
     page.call("Input.insertText", {"text": "RK4"})            # typed, as a reader would
     assert page.evaluate(visible) == ["mujoco_RK4"]
     assert page.evaluate("document.getElementById('ball-open_loop').open") is False
+    assert page.evaluate(counts) == {"ball-open_loop": "0 of 3 match: 0 ok, 0 FAIL, 0 informational",
+                                     "ball-convergence": "1 of 1 match: 0 ok, 0 FAIL, 1 informational"}
     clear = ("{const b = document.querySelector('#ball input.filter'); b.value = '';"
              "b.dispatchEvent(new Event('input'))}")
     page.evaluate(clear)
@@ -315,6 +389,7 @@ def test_filter_box(page):
     page.evaluate(clear)
     assert sorted(page.evaluate(visible)) == ["analytic_excess", "mujoco_contact", "mujoco_planar"]
     assert page.evaluate("document.getElementById('ball-convergence').open") is False
+    assert page.evaluate(counts) == before
     assert page.problems() == []
 
 
@@ -331,6 +406,18 @@ def test_checks_catch_a_broken_page(browser, tmp_path):
     assert any("undefinedFunction" in p for p in problems), problems
     assert any("missing.png" in p for p in problems), problems
     assert blank_reason(browser.screenshot()) != ""
+
+
+def test_checks_catch_a_repeated_image_and_bad_text(browser, tmp_path):
+    _figure(tmp_path / "f.png")
+    bad = tmp_path / "twice.html"
+    bad.write_text("<!doctype html><html><body><p>see the **bold** text of the issue</p>"
+                   "<img src='f.png'><img src='f.png'></body></html>")
+    browser.open(bad)
+    assert images_shown_twice(browser) == [(tmp_path / "f.png").resolve().as_uri()]
+    problems = text_problems(browser)
+    assert len(problems) == 2 and "**bold**" in problems[0] and "issue" in problems[1]
+    assert not ghost_on_twin(np.zeros((40, 40, 3), np.uint8), (255, 102, 0))
 
 
 def test_blank_check_catches_a_blank_page(browser, tmp_path):
@@ -368,21 +455,45 @@ def test_install_script_fails_loudly(tmp_path):
 # ------------------------------------------------ the real report, as `crossval report` writes it
 @pytest.fixture(scope="module")
 def real_report(tmp_path_factory) -> Path:
-    """``crossval report`` for the shell pendulum (full run, ~10 s), into a fresh folder."""
+    """``crossval report --animations`` for the shell pendulum (full run and its clip, ~25 s)."""
     from crossval.cli import main
     out = tmp_path_factory.mktemp("real") / "report"
-    assert main(["report", "--system", "shell_pendulum", "--out", str(out), "--quiet"]) == 0
+    assert main(["report", "--system", "shell_pendulum", "--out", str(out), "--quiet", "--animations"]) == 0
     return out / "index.html"
 
 
+def ghost_on_twin(rgb: np.ndarray, colour, reach: int = 3) -> bool:
+    """Pixels of the ghost's outline ``colour`` (RGB 0-255) beside the twin's blue shell, in a frame."""
+    px = rgb[..., :3].astype(int)
+    ghost = np.abs(px - np.asarray(colour)).max(-1) <= 12
+    r, g, b = px[..., 0], px[..., 1], px[..., 2]
+    twin = (b > r + 25) & (b > g)
+    near = twin.copy()
+    for axis in (0, 1):
+        for k in range(1, reach + 1):
+            near |= np.roll(twin, k, axis) | np.roll(twin, -k, axis)
+    return int((ghost & near).sum()) > 20
+
+
 def test_real_report_in_a_browser(browser, real_report):
-    """The page crossval writes: not blank, every figure loaded, no console error, summary first."""
+    """The page crossval writes: not blank, every figure loaded once, no console error, summary first,
+    no literal ** nor "issue", and the clip's poster frame shows the analytic ghost on the twin."""
     browser.open(real_report)
     assert blank_reason(browser.screenshot()) == ""
     assert browser.evaluate("document.images.length") >= 3
-    assert images_not_loaded(browser) == []
+    assert images_not_loaded(browser) == [] and images_shown_twice(browser) == []
     assert browser.problems() == []
+    assert text_problems(browser) == []
     first = browser.evaluate("document.querySelector('table').className")
     assert "summary" in first, first                   # the landing table comes first
     html = real_report.read_text()
     assert "/tmp/" not in html and "shared/seeds" not in html
+    poster = browser.evaluate("document.querySelector('video').poster")
+    loaded = browser.evaluate(f"new Promise(r => {{const i = new Image(); i.onload = () => r(i.naturalWidth);"
+                              f"i.onerror = () => r(0); i.src = {json.dumps(poster)};}})")
+    assert loaded > 0 and poster.startswith("file://")
+    from urllib.parse import urlparse
+    from urllib.request import url2pathname
+    frame = np.asarray(Image.open(url2pathname(urlparse(poster).path)).convert("RGB"))
+    assert ghost_on_twin(frame, (255, 102, 0)), "the ghost's outline is not seen on the twin"
+    assert "real time" in browser.evaluate("document.querySelector('figure.clip figcaption').textContent")

@@ -22,6 +22,8 @@ _HEADING = re.compile(r"(#{1,6}) (.*)")
 _BOLD = re.compile(r"\*\*(.+?)\*\*")
 _LINK = re.compile(r"\[([^\]]+)\]\(([^)\s]+)\)")
 _UNESCAPED_PIPE = re.compile(r"(?<!\\)\|")
+_CODE = re.compile(r"`([^`]*)`")
+_HELD = re.compile("\0(\\d+)\0")
 
 
 def cell(value: object) -> str:
@@ -59,14 +61,20 @@ def _emphasis(text: str) -> str:
 
 
 def inline(text: str) -> str:
-    """Inline Markdown to HTML: code spans first (their content is literal), then the rest."""
-    parts = text.split("`")
-    if len(parts) % 2 == 0:          # an unmatched backtick stays a backtick
-        parts[-2:] = ["`".join(parts[-2:])]
-    out = []
-    for i, part in enumerate(parts):
-        out.append(f"<code>{html.escape(part, quote=False)}</code>" if i % 2 else _emphasis(part))
-    return "".join(out)
+    """Inline Markdown to HTML: code spans first (their content is literal), then the rest.
+
+    A code span is set aside while the emphasis is found, so that ``**bold with `code`**``
+    is bold around its code; an unmatched backtick stays a backtick.
+    """
+    text = text.replace("\0", "")
+    codes: list[str] = []
+
+    def keep(m):
+        codes.append(m.group(1))
+        return f"\0{len(codes) - 1}\0"
+
+    s = _emphasis(_CODE.sub(keep, text))
+    return _HELD.sub(lambda m: f"<code>{html.escape(codes[int(m.group(1))], quote=False)}</code>", s)
 
 
 def _table_html(lines: list[str]) -> str:
