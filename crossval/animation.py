@@ -13,8 +13,11 @@ REPORT_FRAMES = 150
 
 
 def render(system, result, scenario: str, out: Path, *, fps: float = 30, width: int = 480,
-           height: int = 360, max_frames: int | None = None):
-    """Render one finished scenario of ``result``; returns the renderer's AnimationInfo or None."""
+           height: int = 360, max_frames: int | None = None, poster: Path | None = None):
+    """Render one finished scenario of ``result``; returns the renderer's AnimationInfo or None.
+
+    ``poster``: also write the first frame there (PNG).
+    """
     os.environ.setdefault("MUJOCO_GL", "egl")
     from .core.animate import render_animation
     spec = system.animation(result, scenario)
@@ -23,7 +26,16 @@ def render(system, result, scenario: str, out: Path, *, fps: float = 30, width: 
     return render_animation(spec.model, spec.times, spec.twin_qpos, spec.ghost_qpos, out,
                             difference=spec.difference, difference_label=spec.difference_label,
                             fps=fps, width=width, height=height, max_frames=max_frames,
-                            **spec.options)
+                            poster=poster, **spec.options)
+
+
+def caption(system, scenario: str, info) -> str:
+    """The clip's caption: what is drawn, and how fast it plays."""
+    from .core.animate import speed_text
+    return (f"{system.title}, {scenario}: the MuJoCo twin (solid) and the analytic model (outline, drawn "
+            f"over the twin so that it shows where they coincide); under it, their difference against "
+            f"time, the marker at the frame's time. Plays at {speed_text(info.playback_speed)} "
+            f"({info.n_frames} frames at {info.fps:g} per second).")
 
 
 def animate(system, scenario: str, out: Path, mjcf=None, *, fps: float = 30, width: int = 480,

@@ -96,7 +96,7 @@ def animation(system, result, scenario: str) -> AnimationSpec | None:
         system.to_mujoco(model, data, ref.time[i], ref["state"][i], u[i], p)
         ghost.append(data.qpos.copy())
     obs = next(iter(system.tolerances))
-    options = {}
+    options = {"ghost_rgba": (1.0, 0.15, 1.0, 0.0)}      # magenta: rare in a twin's own colours
     if system.ghost_bodies:
         options["ghost_bodies"] = tuple(system.ghost_bodies)
     if system.animation_body:

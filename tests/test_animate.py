@@ -85,13 +85,13 @@ def changed(a: np.ndarray, b: np.ndarray, level: int = 12) -> np.ndarray:
     return np.abs(a.astype(int) - b.astype(int)).max(axis=-1) > level
 
 
-def decode_mp4(path) -> np.ndarray:
+def decode_mp4(path, width: int = W, height: int = H) -> np.ndarray:
     """All frames of a video, decoded by the ffmpeg binary of imageio-ffmpeg."""
     import imageio_ffmpeg
     raw = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-i", str(path),
                           "-f", "rawvideo", "-pix_fmt", "rgb24", "-"],
                          capture_output=True, check=True).stdout
-    return np.frombuffer(raw, np.uint8).reshape(-1, H, W, 3)
+    return np.frombuffer(raw, np.uint8).reshape(-1, height, width, 3)
 
 
 def test_frame_samples_nearest_and_count():
@@ -117,23 +117,29 @@ def test_frames_not_blank_and_ball_visible(renderer):
     assert abs(xs.mean() - W / 2) < 4                       # the camera looks at the ball
 
 
-def test_ghost_on_twin_when_identical_and_apart_when_not(renderer):
+def ghostly(rgb: np.ndarray, rgba=(1.0, 0.45, 0.0)) -> np.ndarray:
+    """Pixels of the ghost's outline colour (the default orange), within a few grey levels."""
+    target = np.round(np.asarray(rgba) * 255).astype(int)
+    return np.abs(rgb.astype(int) - target).max(axis=-1) <= 3
+
+
+def test_ghost_outline_on_twin_when_identical_and_apart_when_not(renderer):
+    """The ghost is an outline painted over the frame: where it coincides with the twin, its colour
+    rings the twin's silhouette (no depth fight of two coincident solids); apart, it is off the twin."""
     q = rolling(np.array([0.0, 0.15]))
-    alone = renderer.render(q[0])
-    same = renderer.render(q[0], q[0])
+    alone = renderer.render(q[0]).copy()
+    same = renderer.render(q[0], q[0]).copy()
     apart = renderer.render(q[0], q[1])
-    ball = grow(red(alone), 2)
-    blend = changed(alone, same)
-    assert blend.sum() > 0.8 * red(alone).sum()             # the ghost tints the ball...
-    assert not (blend & ~ball).any()                        # ...and nothing else
-    tinted = same[red(alone)].astype(int)
-    assert (tinted[:, 2] - alone[red(alone)][:, 2].astype(int)).mean() > 20   # bluer
-    ghost_only = changed(alone, apart) & ~ball
-    assert ghost_only.sum() > 50                            # a separate ghost appears...
-    ys, xs = np.nonzero(ghost_only)
-    px = apart[ys, xs].astype(int)
-    assert np.all(px[:, 2] >= px[:, 0]) and (px[:, 2] - px[:, 0]).mean() > 30   # ...in blue
-    assert xs.mean() > np.nonzero(red(alone))[1].mean() + 5  # on the +x side of the twin
+    ball = red(alone)
+    ring = ghostly(same)
+    assert ring.sum() > 20 and not ghostly(alone).any()
+    assert not (ring & ~grow(ball, 3)).any()                 # on the twin's silhouette...
+    assert (ring & grow(ball, 1) & ~grow(~ball, 2)).sum() < 0.2 * ring.sum()   # ...not inside it
+    assert not (changed(alone, same) & ~ring).any()          # nothing else is touched
+    assert (red(same) | ring).sum() >= ball.sum()            # the twin is still drawn
+    off = ghostly(apart) & ~grow(ball, 2)
+    assert off.sum() > 20                                    # a separate ghost's outline...
+    assert np.nonzero(off)[1].mean() > np.nonzero(ball)[1].mean() + 5   # ...on the +x side
 
 
 def test_overlay_text_in_its_box(renderer):
@@ -157,19 +163,49 @@ def test_animation_file_frames_and_content(model, tmp_path):
     out = tmp_path / "roll.mp4"
     info = render_animation(model, times, twin, ghost, out, difference=0.1 * times ** 2,
                             difference_label="x error [m]", fps=20, width=W, height=H,
-                            camera=CAMERA)
+                            camera=CAMERA, strip=False)
     assert info.n_frames == 21 and info.playback_speed == 1.0   # floor(1.0 s * 20 /s) + 1
     assert info.file_size_bytes == out.stat().st_size > 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["roll.mp4"]   # no temporary left
     frames = decode_mp4(out)
     assert len(frames) == 21
     with FrameRenderer(model, width=W, height=H, camera=CAMERA) as fr:
-        first = fr.render(twin[0], ghost[0], ["t = 0.000 s", "x error [m] = 0",
-                                              "solid: MuJoCo twin, ghost: analytic"])
+        first = fr.render(twin[0], ghost[0], ["t = 0.000 s  (real time)", "x error [m] = 0",
+                                              "solid: MuJoCo twin; outline: analytic model"])
     # H.264 at crf 18 is lossy: 6 of 255 grey levels mean error is generous for it and far
     # below the difference between two unrelated frames of this scene.
     assert np.abs(frames[0].astype(int) - first).mean() < 6
     assert changed(frames[0], frames[-1]).any()
+
+
+def test_difference_strip_and_poster(model, tmp_path):
+    """Under the view, the difference against time with a marker that moves with the frame's time;
+    the poster is the first frame, the ghost's outline visible on the twin; the speed is said."""
+    from PIL import Image
+    from crossval.core.animate_strip import strip_height
+    w, h = 240, 180
+    times = np.linspace(0.0, 1.0, 201)
+    q = rolling(0.2 * times)
+    out, poster = tmp_path / "roll.mp4", tmp_path / "roll_poster.png"
+    info = render_animation(model, times, q, q, out, difference=1e-6 * (1 + times), difference_label="x [m]",
+                            fps=10, width=w, height=h, camera=CAMERA, max_frames=6, poster=poster)
+    frames = decode_mp4(out, w, h)
+    assert len(frames) == info.n_frames == 6 and info.playback_speed == pytest.approx(2.0)
+    first = np.asarray(Image.open(poster).convert("RGB"))
+    assert first.shape == (h, w, 3) and np.abs(frames[0].astype(int) - first).mean() < 6
+    s = strip_height(h)
+    view = first[:h - s]
+    assert ghostly(view).sum() > 20 and (ghostly(view) & grow(red(view), 3)).sum() == ghostly(view).sum()
+    def marker_x(f):
+        band = f[h - s:].astype(int)
+        cols = ((band[..., 0] > 150) & (band[..., 1] < 90) & (band[..., 2] < 90)).sum(axis=0)
+        return int(np.argmax(cols))
+    xs = [marker_x(f) for f in frames]
+    assert xs == sorted(xs) and xs[-1] - xs[0] > w / 2       # the marker runs along the strip
+    assert not changed(frames[0][h - s:], frames[-1][h - s:]).all()   # the plot itself stays
+    with FrameRenderer(model, width=w, height=h - s, camera=CAMERA) as fr:
+        fr.render(q[0], q[0], ["t = 0.000 s  (2× real time)"])
+        assert fr.text_box[2] > 60
 
 
 def test_gif_and_max_frames(model, tmp_path):
@@ -213,6 +249,8 @@ def test_bad_requests(model, tmp_path):
     with pytest.raises(ValueError, match="camera"):
         render_animation(model, t, q, q, tmp_path / "a.mp4", width=W, height=H,
                          camera={"lookat": [0, 0, 0], "distance": 1.0})
+    with pytest.raises(UsageError, match="too small"):                  # no room for the strip
+        render_animation(model, t, q, q, tmp_path / "a.mp4", width=W, height=H, difference=t)
     assert list(tmp_path.iterdir()) == []
 
 

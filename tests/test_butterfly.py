@@ -808,6 +808,18 @@ def test_animation_spec(result):
     assert spec.options["hide_geom_groups"] == (build_mjcf.EDGE_GROUP,) and spec.options["ghost_bodies"] == ("ball",)
     lines = spec.options["extra_lines"](mujoco.MjData(spec.model))
     assert len(lines) == 2 and all(ln.shape[1] == 3 for ln in lines)
+    # the first frame: ghost and twin ball coincide, and the ghost's outline is seen on the twin
+    from crossval.core.animate import FrameRenderer
+    with FrameRenderer(spec.model, width=240, height=180, **spec.options) as fr:
+        rgb = fr.render(spec.twin_qpos[0], spec.ghost_qpos[0]).copy()
+        ball = fr.ghost_mask(spec.twin_qpos[0])
+    colour = np.round(np.asarray(spec.options["ghost_rgba"][:3]) * 255)
+    ghost = np.abs(rgb.astype(int) - colour).max(-1) <= 3
+    near = ball.copy()
+    for axis in (0, 1):
+        for k in (-2, -1, 1, 2):
+            near |= np.roll(ball, k, axis)
+    assert ghost.sum() > 20 and (ghost & near).sum() == ghost.sum()
 
 
 def test_user_input_by_actuator_name(result):

@@ -861,6 +861,11 @@ def test_animation_of_the_turning_run(result):
     assert spec.options["ghost_bodies"] == ("cart",) and callable(spec.options["camera"])
     assert np.allclose(spec.options["camera"](spec.twin_qpos[-1])["lookat"][:2], tw["xy"][idx[-1]], atol=1e-12)
     from crossval.core.animate import FrameRenderer
-    with FrameRenderer(spec.model, width=160, height=120, **spec.options) as fr:
-        rgb = fr.render(spec.twin_qpos[0], spec.ghost_qpos[0])
-    assert rgb.shape == (120, 160, 3) and rgb.std() > 5
+    with FrameRenderer(spec.model, width=240, height=180, **spec.options) as fr:
+        rgb = fr.render(spec.twin_qpos[0], spec.ghost_qpos[0]).copy()
+        cart = fr.ghost_mask(spec.twin_qpos[0])          # where the twin's own cart is
+    assert rgb.shape == (180, 240, 3) and rgb.std() > 5
+    # the first frame: the ghost coincides with the twin's cart, and its outline shows on it
+    colour = np.round(np.asarray(spec.options["ghost_rgba"][:3]) * 255)
+    ghost = np.abs(rgb.astype(int) - colour).max(-1) <= 3
+    assert ghost.sum() > 30 and (ghost & cart).sum() > 10

@@ -1,9 +1,15 @@
 """Animations of a MuJoCo twin with the analytic model's trajectory drawn as a ghost.
 
 Each video frame shows the twin at its own ``qpos`` (drawn normally) and the
-analytic trajectory mapped into the same model's ``qpos`` (a translucent,
-single-colour copy of the moving geoms), seen by one camera, with the time
-stamp and the current twin-analytic difference written in a box at the top left.
+analytic trajectory mapped into the same model's ``qpos`` as an *outline*: the
+silhouette of the ghosted bodies, rendered in a second, segmentation pass and
+painted over the frame in the ghost's colour. An overlay, not a second solid,
+so the ghost shows wherever it is, also when it coincides with the twin to
+1e-10 m, with no depth fight between two coincident surfaces. The time stamp,
+the playback speed ("2× real time") and the current twin-analytic difference
+are written in a box at the top left; under the view, a strip plots the
+difference against time with a marker at the frame's time
+(:mod:`crossval.core.animate_strip`).
 
 Rendering backend
     ``mujoco.Renderer`` (offscreen OpenGL). MuJoCo picks its OpenGL platform from
@@ -48,11 +54,14 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from crossval.core.animate_draw import (  # noqa: E402
-    Camera, Lines, draw_polylines, ghost_geoms, overlay_text, set_camera)
-from crossval.core.animate_video import video_format, write_video  # noqa: E402
+    Camera, Lines, draw_outline, draw_polylines, ghost_geoms, overlay_text, set_camera)
+from crossval.core.animate_video import frame_samples, video_format, write_png, write_video  # noqa: E402
 from crossval.core.errors import UsageError  # noqa: E402
 
 __all__ = ["AnimationInfo", "FrameRenderer", "frame_samples", "gl_backend", "render_animation"]
+
+#: the smallest frame [pixel] in which the view, its text and the difference strip can be read
+MIN_WIDTH, MIN_HEIGHT = 240, 180
 
 
 @dataclass(frozen=True)
@@ -123,10 +132,10 @@ class FrameRenderer:
     extra_lines : sequence of (N, 3) arrays, callable or None
         Polylines in world coordinates [m] drawn as lines; or a function of an
         ``MjData`` whose kinematics are current, returning them (called for the
-        twin and for the ghost, e.g. :func:`crossval.core.animate_draw.attached_polylines`;
-        the scene is sized for the segment count it returns at the model's ``qpos0``).
+        twin, e.g. :func:`crossval.core.animate_draw.attached_polylines`; the scene is sized
+        for the segment count it returns at the model's ``qpos0``).
     ghost_rgba : (4,) floats in [0, 1]
-        Colour and opacity of every ghost geom and ghost line.
+        Colour of the ghost's outline (opaque; the alpha is the tint of its inside, 0: none).
     line_rgba : (4,) floats in [0, 1]
         Colour of the twin's extra lines.
     line_width : float
@@ -136,7 +145,7 @@ class FrameRenderer:
     def __init__(self, model: mujoco.MjModel, *, width: int = 480, height: int = 360,
                  camera: Camera = None, hide_geom_groups: Sequence[int] = (),
                  hide_geoms: Sequence[int | str] = (), extra_lines: Lines = None,
-                 ghost_rgba: Sequence[float] = (0.2, 0.5, 1.0, 0.35),
+                 ghost_rgba: Sequence[float] = (1.0, 0.45, 0.0, 0.0),
                  ghost_bodies: Sequence[int | str] | None = None,
                  line_rgba: Sequence[float] = (0.95, 0.6, 0.1, 1.0),
                  line_width: float = 2.0):
@@ -166,6 +175,8 @@ class FrameRenderer:
                                         max_geom=2 * model.ngeom + 2 * n_lines + 64)
         self.mjv_camera = mujoco.MjvCamera()
         self.text_box: tuple[int, int, int, int] | None = None
+        #: outline width [pixel]: 2 at 360 pixels high, more for larger frames
+        self.outline_px = max(2, int(round(height / 180)))
 
     @staticmethod
     def _without(model: mujoco.MjModel, hide_geoms: Sequence[int | str]) -> mujoco.MjModel:
@@ -212,15 +223,31 @@ class FrameRenderer:
         mujoco.mjv_updateScene(m, self.twin, self.option, None, self.mjv_camera,
                                int(mujoco.mjtCatBit.mjCAT_ALL), scn)
         self._lines(self.twin, self.line_rgba)
-        if ghost_qpos is not None:
-            self.ghost.qpos[:] = ghost_qpos
-            mujoco.mj_kinematics(m, self.ghost)
-            ghost_geoms(m, self.ghost, self.option, scn, self.ghost_rgba, self.ghost_bodies)
-            self._lines(self.ghost, self.ghost_rgba)
         rgb = self.renderer.render()
+        if ghost_qpos is not None:
+            draw_outline(rgb, self.ghost_mask(ghost_qpos), self.ghost_rgba, self.outline_px,
+                         float(self.ghost_rgba[3]))
         if text:
             rgb, self.text_box = overlay_text(rgb, text)
         return rgb
+
+    def ghost_mask(self, ghost_qpos: np.ndarray) -> np.ndarray:
+        """The pixels the ghost's bodies cover, seen by the current camera ((H, W) bool).
+
+        The scene of the last :meth:`render` is emptied of geoms and given the ghost's alone,
+        then rendered in MuJoCo's segmentation mode (one id per geom, -1 the background).
+        """
+        m, scn = self.draw_model, self.renderer.scene
+        self.ghost.qpos[:] = ghost_qpos
+        mujoco.mj_kinematics(m, self.ghost)
+        scn.ngeom = 0
+        ghost_geoms(m, self.ghost, self.option, scn, self.ghost_rgba, self.ghost_bodies)
+        self.renderer.enable_segmentation_rendering()
+        try:
+            seg = self.renderer.render()
+        finally:
+            self.renderer.disable_segmentation_rendering()
+        return seg[..., 0] >= 0
 
     def _lines(self, data: mujoco.MjData, rgba: np.ndarray) -> None:
         lines = self.extra_lines
@@ -228,8 +255,6 @@ class FrameRenderer:
             return
         if callable(lines):
             lines = lines(data)
-        elif data is self.ghost:
-            return                       # static world lines: drawn once, with the twin
         draw_polylines(self.renderer.scene, lines, rgba, self.line_width)
 
     def close(self) -> None:
@@ -243,59 +268,18 @@ class FrameRenderer:
         self.close()
 
 
-def frame_samples(times: np.ndarray, fps: float, max_frames: int | None = None
-                  ) -> tuple[np.ndarray, float]:
-    """Sample index shown by each video frame, and the playback speed.
-
-    Parameters
-    ----------
-    times : (T,) array
-        Strictly increasing sample times [s].
-    fps : float
-        Video frame rate [1/s].
-    max_frames : int or None
-        Upper bound on the frame count (>= 2); None: no bound.
-
-    Returns
-    -------
-    index : (F,) int array
-        Nearest sample (earlier on a tie) to each frame time (see the module notes).
-    playback_speed : float
-        Simulated seconds per second of video.
-    """
-    t = np.asarray(times, dtype=float)
-    if t.ndim != 1 or len(t) < 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
-        raise ValueError("times: need a finite, strictly increasing 1-D array")
-    if not fps > 0:
-        raise ValueError(f"fps must be > 0, got {fps}")
-    duration = t[-1] - t[0]
-    # the relative 1e-12 absorbs rounding in the times: t[-1] = 1.9999999999999998 s
-    # at 30 /s is frame 60, not 59.99999999999999
-    n = int(np.floor(duration * fps * (1 + 1e-12))) + 1
-    frame_t, speed = t[0] + np.arange(n) / fps, 1.0
-    if max_frames is not None and n > max_frames:
-        if max_frames < 2:
-            raise ValueError(f"max_frames must be >= 2, got {max_frames}")
-        frame_t = np.linspace(t[0], t[-1], max_frames)
-        speed = float(duration * fps / (max_frames - 1))
-    if len(t) == 1:
-        return np.zeros(len(frame_t), dtype=int), speed
-    hi = np.clip(np.searchsorted(t, frame_t), 1, len(t) - 1)
-    lo = hi - 1
-    return np.where(frame_t - t[lo] <= t[hi] - frame_t, lo, hi), speed
-
-
 def render_animation(model: mujoco.MjModel, times: np.ndarray, twin_qpos: np.ndarray,
                      ghost_qpos: np.ndarray, out: Path, *, difference: np.ndarray | None = None,
                      difference_label: str = "difference", fps: float = 30, width: int = 480,
                      height: int = 360, camera: Camera = None,
                      hide_geom_groups: Sequence[int] = (), hide_geoms: Sequence[int | str] = (),
                      extra_lines: Lines = None,
-                     ghost_rgba: Sequence[float] = (0.2, 0.5, 1.0, 0.35),
+                     ghost_rgba: Sequence[float] = (1.0, 0.45, 0.0, 0.0),
                      ghost_bodies: Sequence[int | str] | None = None,
                      line_rgba: Sequence[float] = (0.95, 0.6, 0.1, 1.0),
-                     max_frames: int | None = None) -> AnimationInfo:
-    """Writes a video of the twin (solid) and the analytic trajectory (ghost).
+                     max_frames: int | None = None, strip: bool = True,
+                     poster: Path | None = None) -> AnimationInfo:
+    """Writes a video of the twin (solid) and the analytic trajectory (ghost, outlined).
 
     Parameters
     ----------
@@ -317,24 +301,47 @@ def render_animation(model: mujoco.MjModel, times: np.ndarray, twin_qpos: np.nda
         See :class:`FrameRenderer`; ``fps`` [1/s], sizes [pixel] (even for mp4/webm).
     max_frames : int or None
         Cap on the frame count (the video then plays faster than real time).
+    strip : bool
+        With a ``difference``: plot it against time under the view, with a marker at the
+        frame's time (the frame keeps ``width`` x ``height``; it must be at least
+        :data:`MIN_WIDTH` x :data:`MIN_HEIGHT`).
+    poster : Path or None
+        Also write the first frame there as a PNG (the video's poster image).
 
     Returns
     -------
     AnimationInfo
     """
+    from crossval.core.animate_strip import DifferenceStrip, strip_height
+    from crossval.core.atomic import check_writable_file
+
     out = Path(out)
     fmt = video_format(out, width, height)
     t = np.asarray(times, dtype=float)
     twin, ghost = (_series(q, len(t), model.nq, name) for q, name in
                    ((twin_qpos, "twin_qpos"), (ghost_qpos, "ghost_qpos")))
     diff = None if difference is None else _series(difference, len(t), None, "difference")
+    strip = strip and diff is not None
+    if strip and (width < MIN_WIDTH or height < MIN_HEIGHT):
+        raise UsageError(f"{out}: a {width} x {height} frame is too small for the view, its text and the "
+                         f"difference strip: at least {MIN_WIDTH} x {MIN_HEIGHT} pixels")
+    if poster is not None:
+        check_writable_file(Path(poster))
     index, speed = frame_samples(t, fps, max_frames)
-    with FrameRenderer(model, width=width, height=height, camera=camera,
+    view_h = height - (strip_height(height) if strip else 0)
+    band = DifferenceStrip(t, diff, width, height - view_h, difference_label) if strip else None
+    with FrameRenderer(model, width=width, height=view_h, camera=camera,
                        hide_geom_groups=hide_geom_groups, hide_geoms=hide_geoms,
                        extra_lines=extra_lines, ghost_rgba=ghost_rgba, line_rgba=line_rgba,
                        ghost_bodies=ghost_bodies) as fr:
-        frames = (fr.render(twin[i], ghost[i], _text(t[i], diff, i, difference_label, speed))
-                  for i in index)
+        def frame(k: int, i: int) -> np.ndarray:
+            rgb = fr.render(twin[i], ghost[i], _text(t[i], diff, i, difference_label, speed))
+            rgb = rgb if band is None else np.vstack([rgb, band.at(t[i])])
+            if k == 0 and poster is not None:
+                write_png(rgb, Path(poster))
+            return rgb
+
+        frames = (frame(k, i) for k, i in enumerate(index))
         render_s, encode_s = write_video(frames, out, fps, (width, height), fmt)
     return AnimationInfo(path=out, n_frames=len(index), fps=float(fps), width=width,
                          height=height, render_seconds_per_frame=render_s / len(index),
@@ -342,11 +349,16 @@ def render_animation(model: mujoco.MjModel, times: np.ndarray, twin_qpos: np.nda
                          playback_speed=speed, gl_backend=gl_backend(), encoder=fmt["codec"])
 
 
+def speed_text(speed: float) -> str:
+    """``real time`` or ``2× real time`` (simulated seconds per second of video)."""
+    return "real time" if speed == 1.0 else f"{speed:.3g}× real time"
+
+
 def _text(t: float, diff: np.ndarray | None, i: int, label: str, speed: float) -> list[str]:
-    lines = [f"t = {t:.3f} s" + ("" if speed == 1.0 else f"  (x{speed:.3g})")]
+    lines = [f"t = {t:.3f} s  ({speed_text(speed)})"]
     if diff is not None:
         lines.append(f"{label} = {diff[i]:.3g}")
-    lines.append("solid: MuJoCo twin, ghost: analytic")
+    lines.append("solid: MuJoCo twin; outline: analytic model")
     return lines
 
 

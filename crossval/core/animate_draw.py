@@ -1,4 +1,4 @@
-"""Drawing pieces of :mod:`crossval.core.animate`: camera, ghost geoms, lines, overlay text.
+"""Drawing pieces of :mod:`crossval.core.animate`: camera, ghost geoms and outline, lines, overlay text.
 
 Also the helpers a system needs to set up its animation: a camera that tracks a
 body, and outlines attached to a body (e.g. the butterfly's plate edges, read
@@ -57,25 +57,73 @@ def set_camera(cam: mujoco.MjvCamera, model: mujoco.MjModel, view: CameraView | 
 
 def ghost_geoms(model: mujoco.MjModel, data: mujoco.MjData, option: mujoco.MjvOption,
                 scn: mujoco.MjvScene, rgba: np.ndarray, bodies: set[int] | None = None) -> int:
-    """Adds the moving geoms at ``data``'s pose to ``scn`` in one translucent colour.
+    """Adds the moving geoms at ``data``'s pose to ``scn`` in one colour.
 
-    Only ``mjCAT_DYNAMIC`` (the world and bodies welded to it are already in the
-    scene, drawn once). The added geoms lose material and texture, cast no shadow
-    and take ``rgba``; with ``bodies``, the geoms of other bodies are made fully
-    transparent (MuJoCo skips them). ``data``'s kinematics must be current. Returns
-    the count added.
+    Only ``mjCAT_DYNAMIC`` (the world and bodies welded to it are left out). The added
+    geoms lose material and texture, cast no shadow and take ``rgba``; with ``bodies``,
+    the geoms of other bodies are removed from the drawing (type ``mjGEOM_NONE``, which
+    neither the colour nor the segmentation pass draws). ``data``'s kinematics must be
+    current. Returns the count added.
     """
     n0 = scn.ngeom
     mujoco.mjv_addGeoms(model, data, option, _NO_PERTURB, int(mujoco.mjtCatBit.mjCAT_DYNAMIC), scn)
+    none = int(mujoco.mjtGeom.mjGEOM_NONE)
     for g in scn.geoms[n0:scn.ngeom]:
         g.rgba[:] = rgba
         if bodies is not None and (g.objtype != int(mujoco.mjtObj.mjOBJ_GEOM)
                                    or model.geom_bodyid[g.objid] not in bodies):
-            g.rgba[3] = 0.0
+            g.type = none
         g.matid = -1
         g.transparent = int(rgba[3] < 1)
         g.castshadow = 0
     return scn.ngeom - n0
+
+
+def _shifted(mask: np.ndarray, dy: int, dx: int) -> np.ndarray:
+    """``mask`` moved by (dy, dx) pixels, False where it enters from outside."""
+    out = np.zeros_like(mask)
+    h, w = mask.shape
+    out[max(dy, 0):h + min(dy, 0), max(dx, 0):w + min(dx, 0)] = \
+        mask[max(-dy, 0):h + min(-dy, 0), max(-dx, 0):w + min(-dx, 0)]
+    return out
+
+
+def silhouette_edge(mask: np.ndarray, thickness: int) -> np.ndarray:
+    """The boundary of ``mask`` (its pixels with a neighbour outside it, and the image border), grown
+    to ``thickness`` pixels on both sides."""
+    inner = mask.copy()
+    for dy, dx in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        inner &= _shifted(mask, dy, dx)
+    edge = mask & ~inner
+    for _ in range(max(int(thickness), 1) - 1):
+        grown = edge.copy()
+        for dy, dx in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            grown |= _shifted(edge, dy, dx)
+        edge = grown
+    return edge
+
+
+def draw_outline(rgb: np.ndarray, mask: np.ndarray, rgba: np.ndarray, thickness: int,
+                 fill: float = 0.0) -> np.ndarray:
+    """Paints the silhouette of ``mask`` ((H, W) bool) on ``rgb`` in ``rgba``'s colour, opaque, and
+    tints its inside by ``fill`` (0: not at all): a 2-D overlay, so it shows wherever the twin is,
+    with no depth fight. Returns ``rgb`` (modified in place)."""
+    colour = np.round(np.asarray(rgba[:3], float) * 255)
+    if fill > 0:
+        rgb[mask] = np.round((1 - fill) * rgb[mask] + fill * colour).astype(np.uint8)
+    rgb[silhouette_edge(mask, thickness)] = colour.astype(np.uint8)
+    return rgb
+
+
+def floor_grid(xy_min, xy_max, spacing: float, z: float = 1e-3) -> list[np.ndarray]:
+    """Polylines of a square grid on the floor [m]: lines every ``spacing`` over the box
+    ``xy_min``..``xy_max`` (widened to whole cells), lifted ``z`` above the floor (no depth fight)."""
+    lo = np.floor(np.asarray(xy_min, float) / spacing) * spacing
+    hi = np.ceil(np.asarray(xy_max, float) / spacing) * spacing
+    xs = np.arange(lo[0], hi[0] + spacing / 2, spacing)
+    ys = np.arange(lo[1], hi[1] + spacing / 2, spacing)
+    return ([np.array([[x, lo[1], z], [x, hi[1], z]]) for x in xs]
+            + [np.array([[lo[0], y, z], [hi[0], y, z]]) for y in ys])
 
 
 def draw_polylines(scn: mujoco.MjvScene, polylines: Polylines, rgba: np.ndarray,
@@ -101,8 +149,13 @@ def draw_polylines(scn: mujoco.MjvScene, polylines: Polylines, rgba: np.ndarray,
 
 @functools.lru_cache(maxsize=8)
 def _font(size: int):
+    """DejaVu Sans (shipped with matplotlib: it has ×, Δ and the superscripts), else Pillow's own."""
     from PIL import ImageFont
-    return ImageFont.load_default(size=size)
+    try:
+        from matplotlib import font_manager
+        return ImageFont.truetype(font_manager.findfont("DejaVu Sans", fallback_to_default=False), size)
+    except (ImportError, OSError, ValueError):
+        return ImageFont.load_default(size=size)
 
 
 def overlay_text(rgb: np.ndarray, lines: Sequence[str], *, font_px: int | None = None

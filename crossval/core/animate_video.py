@@ -1,4 +1,4 @@
-"""Video files for :mod:`crossval.core.animate`: frames streamed to ffmpeg, written atomically.
+"""Video files for :mod:`crossval.core.animate`: frame times, frames streamed to ffmpeg, written atomically.
 
 Encoder: the ffmpeg binary shipped in the ``imageio-ffmpeg`` wheel, driven by
 ``imageio_ffmpeg.write_frames`` (raw RGB frames on a pipe). Format by the
@@ -125,3 +125,60 @@ def _timed(frames: Iterator[np.ndarray]) -> Iterator[np.ndarray | float]:
             return
         yield time.perf_counter() - t0
         yield frame
+
+
+def frame_samples(times: np.ndarray, fps: float, max_frames: int | None = None
+                  ) -> tuple[np.ndarray, float]:
+    """Sample index shown by each video frame, and the playback speed.
+
+    Parameters
+    ----------
+    times : (T,) array
+        Strictly increasing sample times [s].
+    fps : float
+        Video frame rate [1/s].
+    max_frames : int or None
+        Upper bound on the frame count (>= 2); None: no bound.
+
+    Returns
+    -------
+    index : (F,) int array
+        Nearest sample (earlier on a tie) to each frame time (see the module notes).
+    playback_speed : float
+        Simulated seconds per second of video.
+    """
+    t = np.asarray(times, dtype=float)
+    if t.ndim != 1 or len(t) < 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise ValueError("times: need a finite, strictly increasing 1-D array")
+    if not fps > 0:
+        raise ValueError(f"fps must be > 0, got {fps}")
+    duration = t[-1] - t[0]
+    # the relative 1e-12 absorbs rounding in the times: t[-1] = 1.9999999999999998 s
+    # at 30 /s is frame 60, not 59.99999999999999
+    n = int(np.floor(duration * fps * (1 + 1e-12))) + 1
+    frame_t, speed = t[0] + np.arange(n) / fps, 1.0
+    if max_frames is not None and n > max_frames:
+        if max_frames < 2:
+            raise ValueError(f"max_frames must be >= 2, got {max_frames}")
+        frame_t = np.linspace(t[0], t[-1], max_frames)
+        speed = float(duration * fps / (max_frames - 1))
+    if len(t) == 1:
+        return np.zeros(len(frame_t), dtype=int), speed
+    hi = np.clip(np.searchsorted(t, frame_t), 1, len(t) - 1)
+    lo = hi - 1
+    return np.where(frame_t - t[lo] <= t[hi] - frame_t, lo, hi), speed
+
+
+def write_png(rgb: np.ndarray, path: Path) -> None:
+    """``rgb`` as a PNG at ``path``, written to a temporary beside it and moved into place."""
+    from PIL import Image
+
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.tmp-", suffix=".png")
+    os.close(fd)
+    try:
+        Image.fromarray(np.ascontiguousarray(rgb)).save(tmp, format="PNG")
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

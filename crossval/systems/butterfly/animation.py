@@ -33,6 +33,6 @@ def animation(result, scenario: str) -> AnimationSpec | None:
     options = {"camera": {"lookat": (0.0, 0.0, 0.0), "distance": 0.42, "azimuth": 90.0, "elevation": 0.0},
                "hide_geom_groups": (EDGE_GROUP,), "ghost_bodies": ("ball",),
                "extra_lines": attached_polylines(twin.model, "frame", outline_polylines(result.params)),
-               "line_rgba": (0.55, 0.55, 0.6, 1.0), "ghost_rgba": (0.1, 0.45, 1.0, 0.45)}
+               "line_rgba": (0.55, 0.55, 0.6, 1.0), "ghost_rgba": (0.1, 0.45, 1.0, 0.0)}
     return AnimationSpec(twin.model, ref.time[idx], tw["qpos"][idx], ghost, error,
                          "|ball MuJoCo - model 1| [m]", options)

@@ -7,6 +7,9 @@ from crossval.core.contract import AnimationSpec
 from crossval.core.mjcf import load_model
 
 from .sides import REFERENCE
+
+#: floor grid spacing [m] under the clip's tracking camera
+GRID_M = 0.25
 from .twin import ShellPendulumSim
 
 
@@ -24,9 +27,13 @@ def animation(result, scenario: str, twin: str = "mujoco_contact") -> AnimationS
     idx = np.arange(0, len(ref.time), step)
     ghost = np.array([sim.qpos_at((ref["ball_angle"][i], ref["pendulum_angle"][i]),
                                   (ref["ball_rate"][i], ref["pendulum_rate"][i])) for i in idx])
-    from crossval.core.animate_draw import track_body
+    from crossval.core.animate_draw import floor_grid, track_body
     camera = track_body(sim.model, "shell", distance=1.6, azimuth=90.0, elevation=-12.0)
+    x = tw["ball_position"]
+    # the camera follows the ball: a floor grid (0.25 m squares) over its travel shows that it rolls
+    grid = floor_grid((min(x.min(), 0.0) - 1.5, -1.5), (max(x.max(), 0.0) + 1.5, 1.5), GRID_M)
     return AnimationSpec(sim.model, ref.time[idx], tw["qpos"][idx], ghost,
                          np.abs(tw["ball_position"][idx] - ref["ball_position"][idx]),
-                         f"|x MuJoCo - x analytic C| [m] ({label})",
-                         {"camera": camera, "ghost_rgba": (1.0, 0.45, 0.1, 0.4)})
+                         f"|x MuJoCo - x analytic C| [m], {label.removeprefix('mujoco_')} twin",
+                         {"camera": camera, "ghost_rgba": (1.0, 0.4, 0.0, 0.0), "extra_lines": grid,
+                          "line_rgba": (0.3, 0.3, 0.3, 1.0)})
