@@ -17,26 +17,33 @@ def _diff(ref, cand, obs) -> np.ndarray:
 
 
 def figures(system, result, out_dir: Path) -> list[str]:
-    """Per scenario: each compared observable's difference to the analytic model, log scale."""
-    from .core.figures import floor, max_envelope, new_figure, save   # matplotlib: only when drawn
+    """Per scenario: each compared observable's difference to the analytic model, log scale, one
+    panel per unit (a panel never mixes units)."""
+    from .core.figures import floor, legend_below, max_envelope, new_figure, save   # matplotlib: only when drawn
     names = []
+    by_unit: dict[str, list[str]] = {}
+    for obs in system.tolerances:
+        by_unit.setdefault(system.units.get(obs, ""), []).append(obs)
     for sc, res in result.scenarios.items():
         ref = res.runs["analytic"]
-        fig, ax = new_figure(size=(8, 4))
-        for label, traj in res.runs.items():
-            if label == "analytic":
-                continue
-            for obs, tol in system.tolerances.items():
-                t, y, note = max_envelope(ref.time, floor(_diff(ref, traj, obs)))
-                line, = ax.semilogy(t, y, label=f"{label}: {obs}{note}")
-                if tol.limit is not None:
-                    ax.axhline(tol.limit, color=line.get_color(), ls="--", lw=1,
-                               label=f"tolerance {tol.limit:g}")
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("|MuJoCo - analytic|")
-        ax.set_title(f"{system.name} / {sc}: difference to the analytic model")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        fig, axs = new_figure(len(by_unit), 1, size=(8, 0.6 + 3.6 * len(by_unit)), bottom=1.0, hgap=1.2)
+        axs = [axs] if len(by_unit) == 1 else list(axs)
+        for ax, (unit, observables) in zip(axs, by_unit.items()):
+            for label, traj in res.runs.items():
+                if label == "analytic":
+                    continue
+                for obs in observables:
+                    tol = system.tolerances[obs]
+                    t, y, note = max_envelope(ref.time, floor(_diff(ref, traj, obs)))
+                    line, = ax.semilogy(t, y, label=f"{label}: {obs}{note}")
+                    if tol.limit is not None:
+                        ax.axhline(tol.limit, color=line.get_color(), ls="--", lw=1,
+                                   label=f"tolerance {tol.limit:g} {unit}".rstrip())
+            ax.set_xlabel("time [s]")
+            ax.set_ylabel(f"|MuJoCo - analytic| [{unit or '1'}]")
+            ax.grid(True, which="both", alpha=0.3)
+            legend_below(ax, ncol=2)
+        axs[0].set_title(f"{system.name} / {sc}: difference to the analytic model")
         names.append(save(fig, out_dir, f"{system.name}_{sc}.png"))
     return names
 

@@ -327,4 +327,4 @@ def _write(folder: Path, rows, limits, axes, system: str, scenario: str, base: P
          "scheduler": scheduler, "axes": [{"name": a.name, "values": list(a.values)} for a in axes],
          "tolerances": {k: {"limit": v[0], "bound": v[1]} for k, v in sorted(limits.items())},
          "rows": rows}, indent=1))
-    write_plots(folder, rows, axes, metrics, limits, jobs or 1)
+    write_plots(folder, rows, axes, metrics, limits, jobs or 1, base=base)

@@ -14,8 +14,10 @@ grid point.  Informational metrics (no tolerance) are left out of the overview.
 The per-metric plots show each metric's value against the axis (one axis, with
 its tolerance as a dashed line) or as a heat map (two axes).  They are drawn on
 one figure per process whose line or image is given each metric's data in turn,
-with few ticks, no minor ticks and at 80 dpi: making ticks and laying out text,
-not the data, is what a small plot costs.
+with few ticks and no minor ticks: making ticks and laying out text, not the
+data, is what a small plot costs. The parameter axes carry their unit
+(:func:`parameter_unit`) and ticks at the sampled values; a metric's values are
+scaled by a power of ten said in its axis label (no offset text over the title).
 """
 from __future__ import annotations
 
@@ -26,13 +28,15 @@ from pathlib import Path
 import numpy as np
 
 from .core.figures import plt, unicode_log_labels
+from .core.report_model import metric_unit
+from .sweep_axes import axis_label, parameter_ticks, parameter_unit
 
-#: per-metric figure size [in] and resolution [dots per inch]
+#: per-metric figure size [in] and resolution [dots per inch] (800 x 576 pixels)
 SIZE = (5, 3.6)
-DPI = 80
+DPI = 160
 #: overview figure size [in] (the legend of up to ~20 metrics sits to the right of the panel), dpi
 OVERVIEW_SIZE = (9, 4.8)
-OVERVIEW_DPI = 100
+OVERVIEW_DPI = 200
 #: the fewest per-metric plots given to a process of their own: a process costs about as much
 #: as three plots (a fork and a new figure)
 PER_PROCESS = 4
@@ -109,7 +113,8 @@ def worst(by_metric: dict[str, np.ndarray], n: int) -> np.ndarray:
 
 
 def write_plots(folder: Path, rows: list[dict], axes, metrics: list[str],
-                tolerances: dict[str, tuple[float, str]] | None, jobs: int) -> list[str]:
+                tolerances: dict[str, tuple[float, str]] | None, jobs: int,
+                base: Path | None = None) -> list[str]:
     """Write ``plots/overview.png`` and one ``plots/<metric>.png`` per metric into ``folder``.
 
     Parameters
@@ -128,6 +133,8 @@ def write_plots(folder: Path, rows: list[dict], axes, metrics: list[str],
     jobs : int
         Processes: the overview is one task and the per-metric plots are shared out in
         chunks of at least :data:`PER_PROCESS`; ``1`` draws everything in this process.
+    base : Path, optional
+        The base MJCF (a joint field's unit depends on the joint's type).
 
     Returns
     -------
@@ -143,24 +150,25 @@ def write_plots(folder: Path, rows: list[dict], axes, metrics: list[str],
     tolerances = tolerances or {}
     jobs = max(1, int(jobs))
     n = max(1, min(jobs, len(metrics) // PER_PROCESS))
-    parts = [FigurePart(lambda out: [overview(out, rows, axes, metrics, tolerances)])]
-    parts += [FigurePart(partial(_draw_metrics, rows, axes, metrics[i::n], tolerances))
+    units = [parameter_unit(a, base) for a in axes]
+    parts = [FigurePart(lambda out: [overview(out, rows, axes, metrics, tolerances, units)])]
+    parts += [FigurePart(partial(_draw_metrics, rows, axes, metrics[i::n], tolerances, units))
               for i in range(n) if metrics[i::n]]
     draw_parts(parts, out, jobs)
     return ["plots/overview.png"] + [f"plots/{safe_name(m)}.png" for m in metrics]
 
 
 def overview(out: Path, rows: list[dict], axes, metrics: list[str],
-             tolerances: dict[str, tuple[float, str]] | None) -> str:
+             tolerances: dict[str, tuple[float, str]] | None, units=None) -> str:
     """Draw ``overview.png`` into ``out``; return its name."""
-    fig = overview_figure(rows, axes, metrics, tolerances)
+    fig = overview_figure(rows, axes, metrics, tolerances, units)
     fig.savefig(out / "overview.png", dpi=OVERVIEW_DPI)
     plt.close(fig)
     return "overview.png"
 
 
 def overview_figure(rows: list[dict], axes, metrics: list[str],
-                    tolerances: dict[str, tuple[float, str]] | None):
+                    tolerances: dict[str, tuple[float, str]] | None, units=None):
     """The overview figure (see the module docstring), not yet saved.
 
     One axis: one line per judged metric, labelled with its key, of its
@@ -169,13 +177,14 @@ def overview_figure(rows: list[dict], axes, metrics: list[str],
     Two axes: an image of log10 of the :func:`worst` ratio per grid point.
     """
     by_metric = ratios(rows, metrics, tolerances)
+    labels = [axis_label(a, u) for a, u in zip(axes, units or [""] * len(axes))]
     fig, ax = plt.subplots(figsize=OVERVIEW_SIZE)
     if len(axes) == 1:
         fig.subplots_adjust(left=0.09, right=0.54, bottom=0.12, top=0.9)
-        _overview_line(ax, rows, axes[0], by_metric)
+        _overview_line(ax, rows, axes[0], by_metric, labels[0])
     else:
         fig.subplots_adjust(left=0.11, right=0.84, bottom=0.12, top=0.9)
-        _overview_map(fig, ax, rows, axes, by_metric)
+        _overview_map(fig, ax, rows, axes, by_metric, labels)
     return fig
 
 
@@ -187,13 +196,15 @@ def _display_range(finite: np.ndarray) -> tuple[float, float]:
     return lo / 3, hi * 3
 
 
-def _overview_line(ax, rows, axis, by_metric) -> None:
+def _overview_line(ax, rows, axis, by_metric, xlabel: str) -> None:
     x = np.array([r[axis.name] for r in rows], dtype=float)
     allr = np.concatenate(list(by_metric.values())) if by_metric else np.array([])
     lo, hi = _display_range(allr[np.isfinite(allr)])
-    markers = "osD^v<>"
+    markers, dashes = "osD^v<>ph", ("-", "--", ":", "-.")
     for k, (m, r) in enumerate(by_metric.items()):
-        style = dict(color=plt.cm.tab10(k % 10), marker=markers[(k // 10) % len(markers)], ms=3, lw=1)
+        # 20 colours, 9 markers and 4 line styles: no two of the first 180 series look alike
+        style = dict(color=plt.cm.tab20(k % 20), marker=markers[k % len(markers)],
+                     ls=dashes[(k // 20) % len(dashes)], ms=3.5, lw=1)
         ax.plot(x, np.where(np.isfinite(r) & (r > 0), r, np.nan), label=m, **style)
         off = np.isinf(r) | (r <= 0)                     # off the panel: drawn at its edge
         if off.any():
@@ -205,8 +216,9 @@ def _overview_line(ax, rows, axis, by_metric) -> None:
     ax.set_yscale("log")
     ax.set_ylim(lo, hi)
     unicode_log_labels(ax)
-    ax.set_xlabel(axis.name)
-    ax.set_ylabel("value / tolerance  (> 1: fails)")
+    parameter_ticks(ax.xaxis, axis.values)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("value / tolerance [1]  (> 1: fails)")
     ax.set_title(f"{len(by_metric)} judged metrics against their tolerances "
                  "(min bounds: tolerance / value)", fontsize=9)
     ax.grid(True, alpha=0.3)
@@ -229,7 +241,7 @@ def _extent(values) -> tuple[float, float]:
     return v[0] - half, v[-1] + half
 
 
-def _overview_map(fig, ax, rows, axes, by_metric) -> None:
+def _overview_map(fig, ax, rows, axes, by_metric, labels) -> None:
     from matplotlib.colors import TwoSlopeNorm
 
     grid = cell_grid(rows, axes, worst(by_metric, len(rows)))
@@ -246,12 +258,14 @@ def _overview_map(fig, ax, rows, axes, by_metric) -> None:
                 g = grid[i, j]
                 ax.text(vb, va, "no value" if np.isnan(g) else f"{g:.2g}", ha="center", va="center",
                         fontsize=7, color="k")
-    ax.set_xlabel(axes[1].name)
-    ax.set_ylabel(axes[0].name)
+    parameter_ticks(ax.xaxis, axes[1].values)
+    parameter_ticks(ax.yaxis, axes[0].values)
+    ax.set_xlabel(labels[1])
+    ax.set_ylabel(labels[0])
     ax.set_title(f"worst of {len(by_metric)} judged metrics against its tolerance", fontsize=9)
 
 
-def _draw_metrics(rows: list[dict], axes, metrics: list[str], tolerances, out: Path) -> list[str]:
+def _draw_metrics(rows: list[dict], axes, metrics: list[str], tolerances, units, out: Path) -> list[str]:
     """One process's share of the per-metric plots, on one figure whose artists are updated.
 
     The line (or image), the tolerance line, the labels and the ticks are made once
@@ -263,7 +277,8 @@ def _draw_metrics(rows: list[dict], axes, metrics: list[str], tolerances, out: P
     title = ax.set_title("", fontsize=8, y=1.0, pad=4)     # a fixed place: no title layout per save
     empty = ax.text(0.5, 0.5, "no value (every variant failed)", transform=ax.transAxes,
                     ha="center", va="center", fontsize=8, visible=False)
-    plot = _LinePlot(fig, ax, rows, axes[0]) if len(axes) == 1 else _MapPlot(fig, ax, rows, axes)
+    labels = [axis_label(a, u) for a, u in zip(axes, units)]
+    plot = _LinePlot(fig, ax, rows, axes[0], labels[0]) if len(axes) == 1 else _MapPlot(fig, ax, rows, axes, labels)
     for metric in metrics:
         vals = values(rows, metric)
         empty.set_visible(not np.isfinite(vals).any())
@@ -286,51 +301,58 @@ class _LinePlot:
     labelled tick.
     """
 
-    def __init__(self, fig, ax, rows, axis):
-        from matplotlib.ticker import MaxNLocator
-
+    def __init__(self, fig, ax, rows, axis, xlabel: str):
         self.ax = ax
         self.x = np.array([r[axis.name] for r in rows], dtype=float)
         (self.line,) = ax.plot(self.x, np.full(self.x.size, np.nan), "o-")
         self.limit = ax.axhline(1.0, color="r", ls="--", lw=1, visible=False)
-        ax.xaxis.set_major_locator(MaxNLocator(5))
-        ax.set_xlabel(axis.name)
+        parameter_ticks(ax.xaxis, axis.values)
+        ax.set_xlabel(xlabel)
         ax.grid(True, alpha=0.3)
         self.ylabel = ax.set_ylabel("", fontsize=7)
 
     def show(self, metric, vals, tolerance) -> None:
-        from matplotlib.ticker import MaxNLocator
+        from matplotlib.ticker import MaxNLocator, ScalarFormatter
 
         ax = self.ax
-        self.line.set_ydata(vals)
         fin = vals[np.isfinite(vals)]
+        log = bool(fin.size and np.all(fin > 0) and fin.max() > 10 * fin.min())
+        # a linear axis of tiny or huge numbers: the power of ten goes into the label, not over the title
+        big = float(np.abs(fin).max()) if fin.size else 0.0
+        exp = int(np.floor(np.log10(big))) if big > 0 and not log else 0
+        exp = exp if exp < -2 or exp > 3 else 0
+        scale = 10.0 ** exp
+        self.line.set_ydata(vals / scale)
         judged = tolerance is not None and tolerance[0] is not None
         self.limit.set_visible(judged)
         if judged:
-            self.limit.set_ydata([tolerance[0]] * 2)
-        log = bool(fin.size and np.all(fin > 0) and fin.max() > 10 * fin.min())
+            self.limit.set_ydata([tolerance[0] / scale] * 2)
         ax.set_yscale("log" if log else "linear")
         if log:
             unicode_log_labels(ax, numticks=5)
         else:
             ax.yaxis.set_major_locator(MaxNLocator(5))
-            ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4), useOffset=False)
+            fmt = ScalarFormatter(useOffset=False)
+            fmt.set_scientific(False)
+            ax.yaxis.set_major_formatter(fmt)
         if fin.size:
-            lo, hi = fin.min(), fin.max()
+            lo, hi = fin.min() / scale, fin.max() / scale
             pad = (hi / lo) ** 0.05 if log else 0.05 * (hi - lo)
             flat = abs(lo) * 0.05 or 1.0
             ax.set_ylim(*((lo / pad, hi * pad) if log else ((lo - pad, hi + pad) if hi > lo else (lo - flat, hi + flat))))
         else:
             ax.set_ylim(0.0, 1.0)
         ax.set_xlim(*_pad(self.x))
-        self.ylabel.set_text(metric.split(":", 1)[-1])
+        name = metric.split(":", 1)[-1]
+        unit = metric_unit(name) or "1"
+        self.ylabel.set_text(f"{name} [{unit}]" if not exp else f"{name} [1e{exp} {unit}]")
 
 
 class _MapPlot:
     """Two axes: the metric on the grid (log10 of its magnitude if all positive), one colour bar."""
 
-    def __init__(self, fig, ax, rows, axes):
-        from matplotlib.ticker import FixedLocator, FormatStrFormatter, MaxNLocator
+    def __init__(self, fig, ax, rows, axes, labels):
+        from matplotlib.ticker import MaxNLocator
 
         self.rows, self.axes = rows, axes
         shape = (len(axes[0].values), len(axes[1].values))
@@ -338,11 +360,10 @@ class _MapPlot:
                                extent=_extent(axes[1].values) + _extent(axes[0].values))
         cax = fig.add_axes([0.8, 0.14, 0.03, 0.72])
         self.bar = fig.colorbar(self.image, cax=cax, ticks=MaxNLocator(5))
-        for axis, a in ((ax.xaxis, axes[1]), (ax.yaxis, axes[0])):
-            axis.set_major_locator(FixedLocator(a.values) if len(a.values) <= 6 else MaxNLocator(5))
-            axis.set_major_formatter(FormatStrFormatter("%.4g"))
-        ax.set_xlabel(axes[1].name)
-        ax.set_ylabel(axes[0].name)
+        parameter_ticks(ax.xaxis, axes[1].values)
+        parameter_ticks(ax.yaxis, axes[0].values)
+        ax.set_xlabel(labels[1])
+        ax.set_ylabel(labels[0])
 
     def show(self, metric, vals, tolerance) -> None:
         grid = cell_grid(self.rows, self.axes, vals)
@@ -354,7 +375,8 @@ class _MapPlot:
         fin = data.compressed()
         lo, hi = (fin.min(), fin.max()) if fin.size else (0.0, 1.0)
         self.image.set_clim(lo, hi if hi > lo else lo + 1.0)
-        self.bar.set_label("log10 value" if logged else "value", fontsize=7)
+        unit = metric_unit(metric.split(":", 1)[-1]) or "1"
+        self.bar.set_label(f"log10 of the value in {unit}" if logged else f"value [{unit}]", fontsize=7)
 
 
 def _pad(x: np.ndarray) -> tuple[float, float]:

@@ -191,7 +191,8 @@ def test_difference_strip_and_poster(model, tmp_path):
                             fps=10, width=w, height=h, camera=CAMERA, max_frames=6, poster=poster)
     frames = decode_mp4(out, w, h)
     assert len(frames) == info.n_frames == 6 and info.playback_speed == pytest.approx(2.0)
-    first = np.asarray(Image.open(poster).convert("RGB"))
+    with Image.open(poster) as im:
+        first = np.asarray(im.convert("RGB"))
     assert first.shape == (h, w, 3) and np.abs(frames[0].astype(int) - first).mean() < 6
     s = strip_height(h)
     view = first[:h - s]

@@ -151,6 +151,23 @@ def test_a_log_axis_over_many_decades_keeps_its_major_ticks_only(tmp_path):
     assert (tmp_path / "ticks.png").stat().st_size > 0
 
 
+def test_publish_check_catches_missing_labels_units_and_a_legend_on_the_data():
+    fig, (a, b) = F.new_figure(2, 1, size=(6, 6))
+    a.plot([0, 1], [0, 1], label="line")
+    a.set_xlabel("time [s]")
+    a.set_ylabel("height")
+    a.legend(loc="center")
+    b.plot([0, 1], [0, 1], label="line")
+    b.set(xlabel="time [s]", ylabel="height [m]")
+    F.legend_below(b)
+    problems = F.publish_problems(fig)
+    assert problems == ["panel 0: the y label 'height' gives no unit in brackets",
+                        "panel 0: the legend covers 'line'"], problems
+    fig, ax = F.new_figure(size=(6, 4))
+    ax.plot([0, 1], [0, 1])
+    assert F.publish_problems(fig) == ["panel 0: no x label", "panel 0: no y label"]
+
+
 def test_layout_check_catches_overlap_clipping_and_a_covered_suptitle():
     fig, axs = F.new_figure(2, 1, size=(6, 5), hgap=0.05)
     for a in axs:
@@ -191,7 +208,7 @@ def checked_save(monkeypatch):
         real = mod.save
 
         def save(fig, out, file, real=real):
-            problems[file] = F.layout_problems(fig)
+            problems[file] = F.layout_problems(fig) + F.publish_problems(fig)
             return real(fig, out, file)
 
         monkeypatch.setattr(mod, "save", save)

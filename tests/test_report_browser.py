@@ -494,6 +494,7 @@ def test_real_report_in_a_browser(browser, real_report):
     assert loaded > 0 and poster.startswith("file://")
     from urllib.parse import urlparse
     from urllib.request import url2pathname
-    frame = np.asarray(Image.open(url2pathname(urlparse(poster).path)).convert("RGB"))
+    with Image.open(url2pathname(urlparse(poster).path)) as im:
+        frame = np.asarray(im.convert("RGB"))
     assert ghost_on_twin(frame, (255, 102, 0)), "the ghost's outline is not seen on the twin"
     assert "real time" in browser.evaluate("document.querySelector('figure.clip figcaption').textContent")

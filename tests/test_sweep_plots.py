@@ -105,3 +105,37 @@ def test_more_than_two_axes_and_an_existing_plots_folder_are_refused(tmp_path):
     (tmp_path / "plots").mkdir()
     with pytest.raises(FileExistsError):
         SP.write_plots(tmp_path, rows, [MASS], [POS], TOL, jobs=1)
+
+
+def test_plots_fit_to_publish(tmp_path):
+    """Twice the former resolution, ticks at the sampled values, the parameter's unit on its axis,
+    a metric's power of ten in its label (no offset text), and no two overview series alike."""
+    from PIL import Image
+    from crossval.core.figures import plt
+    from crossval.sweep_axes import parameter_unit
+    mass = SimpleNamespace(name="pendulum.mass", values=(1.6, 2.0, 2.4, 2.8, 3.2))
+    n = len(mass.values)
+    rows = _rows([mass], [5.3e-10 + 1e-12 * k for k in range(n)], [2.5] * n, [0.4] * n)
+    keys = [f"m{k}_vs_ref:x_{k}_max_abs_m" for k in range(12)]
+    for r in rows:
+        r.update({k: 1e-9 * (i + 1) for i, k in enumerate(keys)})
+    tol = {**TOL, **{k: (2e-8, "max") for k in keys}}
+    files = SP.write_plots(tmp_path, rows, [mass], [POS, EXCESS, INFO] + keys, tol, jobs=1)
+    with Image.open(tmp_path / files[1]) as one, Image.open(tmp_path / files[0]) as overview:
+        assert one.size == (800, 576) and overview.size == (1800, 960)
+    fig = SP.overview_figure(rows, [mass], [POS, EXCESS] + keys, tol, ["kg"])
+    (ax,) = fig.axes
+    assert ax.get_xlabel() == "pendulum.mass [kg]" and list(ax.get_xticks()) == list(mass.values)
+    styles = [(ln.get_color(), ln.get_marker(), ln.get_linestyle()) for ln in ax.get_lines() if ln.get_label() in tol]
+    assert len(styles) == 14 and len(set(styles)) == 14 and len({c for c, _, _ in styles}) == 14
+    plt.close(fig)
+    fig, ax = plt.subplots()
+    plot = SP._LinePlot(fig, ax, rows, mass, "pendulum.mass [kg]")
+    plot.show(POS, SP.values(rows, POS), tol[POS])
+    fig.canvas.draw()
+    assert ax.get_ylabel() == "ball_position_max_abs_m [1e-10 m]" and ax.yaxis.get_offset_text().get_text() == ""
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["1.6", "2", "2.4", "2.8", "3.2"]
+    plt.close(fig)
+    assert [parameter_unit(SimpleNamespace(name=n_)) for n_ in
+            ("pendulum.mass", "pendulum.ipos[2]", "ball.friction[1]", "pendulum.diaginertia[0]")] == \
+        ["kg", "m", "m", "kg m²"]

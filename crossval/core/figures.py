@@ -250,14 +250,79 @@ def unicode_log_labels(ax, numticks: int | None = None) -> None:
             axis.set_minor_locator(NullLocator())
 
 
+def sampled_ticks(axis, values, fmt: str = "{:g}") -> None:
+    """Ticks at the sampled ``values`` only (labelled ``fmt``), no minor ticks: a reader reads off
+    the points that were run, not values between them."""
+    from matplotlib.ticker import FixedFormatter, FixedLocator
+    values = [float(v) for v in values]
+    axis.set_major_locator(FixedLocator(values))
+    axis.set_major_formatter(FixedFormatter([fmt.format(v) for v in values]))
+    axis.set_minor_locator(NullLocator())
+
+
+def legend_below(ax, ncol: int = 3, fontsize: float = 8, gap_in: float = 0.45):
+    """The panel's legend under its x label, off the data (``gap_in`` [in] below the panel's bottom
+    edge); the figure's bottom margin (or the gap to the next panel) must leave it room."""
+    h = ax.get_position().height * ax.figure.get_figheight()
+    return ax.legend(loc="upper center", bbox_to_anchor=(0.5, -gap_in / h), ncol=ncol, fontsize=fontsize,
+                     frameon=False, borderaxespad=0.0)
+
+
+def publish_problems(fig) -> list[str]:
+    """What keeps ``fig`` from being published as it is (empty if nothing): a panel (or inset) without
+    an x or y label, a label without its unit in brackets, a legend drawn over a line's samples.
+
+    This draws the figure once (tests, not the report).
+    """
+    renderer = fig.canvas.get_renderer()
+    out = []
+    for i, ax in enumerate(fig.axes):
+        for a in (ax, *ax.child_axes):
+            if not a.get_visible() or getattr(a, "_colorbar", None) is not None or a.get_label() == "<colorbar>":
+                continue
+            name = a.get_title() or f"panel {i}"
+            for axis, label in (("x", a.get_xlabel()), ("y", a.get_ylabel())):
+                if not label.strip():
+                    out.append(f"{name}: no {axis} label")
+                elif "[" not in label or "]" not in label:
+                    out.append(f"{name}: the {axis} label {label!r} gives no unit in brackets")
+            leg = a.get_legend()
+            if leg is None:
+                continue
+            box = leg.get_window_extent(renderer)
+            for line in a.get_lines():
+                xy = np.column_stack([line.get_xdata(orig=False), line.get_ydata(orig=False)]).astype(float)
+                xy = xy[np.all(np.isfinite(xy), axis=1)]
+                if not len(xy) or line.get_label().startswith("_"):
+                    continue
+                px = _along(a.transData.transform(xy), 3.0 if line.get_linestyle() not in ("None", "") else None)
+                inside = ((px[:, 0] > box.x0) & (px[:, 0] < box.x1) & (px[:, 1] > box.y0) & (px[:, 1] < box.y1))
+                if inside.any():
+                    out.append(f"{name}: the legend covers {line.get_label()!r}")
+    return out
+
+
+def _along(px: np.ndarray, step: float | None) -> np.ndarray:
+    """Points every ``step`` pixels along the polyline ``px`` (its vertices alone when None)."""
+    if step is None or len(px) < 2:
+        return px
+    seg = np.diff(px, axis=0)
+    n = np.maximum(np.ceil(np.hypot(*seg.T) / step).astype(int), 1)
+    n = np.minimum(n, 10_000)
+    idx = np.repeat(np.arange(len(seg)), n)
+    frac = (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
+    return np.vstack([px[:-1][idx] + seg[idx] * frac[:, None], px[-1:]])
+
+
 def difference_panel(ax, runs, pairs, signal: str, ylabel: str, title: str,
-                     line: tuple[float, str] | None = None, extra=None) -> None:
+                     line: tuple[float, str] | None = None, extra=None, ncol: int = 3) -> None:
     """``|cand[signal] - ref[signal]|`` of each ``(ref, cand, label, style)`` pair on a log scale.
 
     A long difference is drawn as its upper envelope (:func:`max_envelope`, the
     maximum per time bin, said under the y label), so a peak above ``line`` is
     never lost.  ``line`` draws a horizontal tolerance or anchor ``(value, label)``;
-    ``extra(ax)`` draws anything else (an envelope).
+    ``extra(ax)`` draws anything else (an envelope). The legend goes under the panel
+    (:func:`legend_below`, ``ncol`` columns), off the data.
     """
     notes = []
     for ref, cand, label, style in pairs:
@@ -273,4 +338,4 @@ def difference_panel(ax, runs, pairs, signal: str, ylabel: str, title: str,
     ax.set_xlabel("time [s]")
     ax.set_title(title)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
+    legend_below(ax, ncol)

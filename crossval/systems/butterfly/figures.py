@@ -34,7 +34,7 @@ def parts(result) -> list[FigurePart]:
 def _outline(params, result, evs, out_dir) -> str:
     o = params.outline
     beta = np.linspace(-np.pi, np.pi, 2000)
-    fig, ax = new_figure(1, 2, size=(11, 5), wgap=0.6)
+    fig, ax = new_figure(1, 2, size=(11, 5.8), wgap=0.9, bottom=1.35)
     c, pth = o.contact_point(beta), o.centre_path(beta)
     for a in ax:
         a.plot(c[:, 0], c[:, 1], "k-", lw=1, label="outline delta(beta)")
@@ -51,27 +51,34 @@ def _outline(params, result, evs, out_dir) -> str:
             a.plot(pf[w, 0], pf[w, 1], col + ".", ms=2, label=f"MuJoCo {name}")
             a.plot(p1[w, 0], p1[w, 1], col + "-", lw=0.6, label=f"model 1 {name}")
     ax[0].set_aspect("equal")
-    ax[0].legend(fontsize=6)
-    ax[0].set_title("frame coordinates (m)")
+    ax[0].set_title("in the frame")
     ax[1].set_xlim(-0.06, 0.06)
     ax[1].set_ylim(0.07, 0.095)
     ax[1].set_title("zoom on the upper dip")
+    for a in ax:
+        a.set_xlabel("x in the frame [m]")
+        a.set_ylabel("z in the frame [m]")
+    handles, labels = ax[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
     return save(fig, out_dir, "butterfly_outline.png")
+
+
+#: the left panels' quantities: (label, unit) and the right panels' differences of them
+QUANTITIES = (("frame angle", "rad"), ("ball-centre arc length s_p", "m"), ("ball spin", "rad/s"),
+              ("normal force, low-passed", "N"))
 
 
 def _scenario(params, name, runs, ev, out_dir) -> str:
     o, n, w, T = params.outline, ev.n, ev.window, ev.time
     m1, mj = runs["model1"], runs["mujoco"]
-    fig, ax = new_figure(4, 2, size=(10, 9.1), top=0.45, bottom=0.5, left=0.8, wgap=0.95,
-                         hgap=0.3)                       # 1100 x 1000 pixels at the core DPI
-    pairs = [("frame angle (rad)", m1["theta"][:n], mj["theta"][:n]),
-             ("ball-centre arc length s_p (m)", o.centre_path_arc_length(m1["beta"][:n]),
-              o.centre_path_arc_length(mj["beta"][:n])),
-             ("ball spin (rad/s)", m1["spin"][:n], mj["spin"][:n]),
-             ("normal force, low-passed (N)", lowpass(m1["mean_normal_force"][:n]),
-              lowpass(mj["mean_normal_force"][:n]))]
+    fig, ax = new_figure(4, 2, size=(10, 11), top=0.45, bottom=0.55, left=0.85, wgap=1.0,
+                         hgap=0.6)                       # 1100 x 1210 pixels at the core DPI
+    series = [(m1["theta"][:n], mj["theta"][:n]),
+              (o.centre_path_arc_length(m1["beta"][:n]), o.centre_path_arc_length(mj["beta"][:n])),
+              (m1["spin"][:n], mj["spin"][:n]),
+              (lowpass(m1["mean_normal_force"][:n]), lowpass(mj["mean_normal_force"][:n]))]
     alive = T <= ev.t_N0                     # the rolling models end where N reaches zero
-    for i, (lab, a1, am) in enumerate(pairs):
+    for i, ((quantity, unit), (a1, am)) in enumerate(zip(QUANTITIES, series)):
         left = ax[i, 0]
         if i == 3:
             left.plot(*reduce_line(T, mj["normal_force"][:n]), color="0.8", lw=0.5,
@@ -80,22 +87,24 @@ def _scenario(params, name, runs, ev, out_dir) -> str:
         left.plot(*reduce_line(T, am), "r--", label="MuJoCo")
         if i == 3:
             _force_extras(left, runs, ev, alive)
-        left.set_ylabel(lab, fontsize=8)
+        left.set_ylabel(f"{quantity} [{unit}]", fontsize=8)
+        left.set_xlabel("time [s]", fontsize=8, labelpad=1)
         left.axvline(ev.t_window, color="k", ls=":", lw=0.8)
         d = np.abs(am - a1)
         ok = w & np.isfinite(d)
         td, dd, note = max_envelope(T[ok], floor(d[ok]))
-        ax[i, 1].semilogy(td, dd, "k-", lw=0.7, label=lab.split(" (")[0])
-        ax[i, 1].set_ylabel("|MuJoCo - model 1|" + (f"\n{note.strip()}" if note else ""), fontsize=8)
-        ax[i, 1].legend(fontsize=7)
+        ax[i, 1].semilogy(td, dd, "k-", lw=0.7, label=quantity.split(",")[0])
+        ax[i, 1].set_ylabel(f"|Δ {quantity.split(',')[0]}| [{unit}]" + (f"\n{note.strip()}" if note else ""),
+                            fontsize=8)
+        ax[i, 1].set_xlabel("time in the comparison window [s]", fontsize=8, labelpad=1)
     e = np.linalg.norm(mj["ball_xz"][:n] - m1["ball_xz"][:n], axis=1)
-    ax[1, 1].semilogy(*max_envelope(T[w], floor(e[w]))[:2], "m-", lw=0.7, label="ball position (m)")
-    ax[1, 1].legend(fontsize=7)
-    ax[0, 0].legend(fontsize=7)
-    ax[3, 0].legend(fontsize=7)
-    ax[3, 0].set_xlabel("t (s)")
-    ax[3, 1].set_xlabel("t (s) (comparison window)")
-    fig.suptitle(f"butterfly {name}")
+    ax[1, 1].semilogy(*max_envelope(T[w], floor(e[w]))[:2], "m-", lw=0.7, label="ball position")
+    ax[1, 1].set_ylabel(ax[1, 1].get_ylabel().replace("|Δ ball-centre arc length s_p|",
+                                                      "|Δ arc length s_p|, |Δ ball position|"), fontsize=8)
+    ax[1, 1].legend(fontsize=7, loc="lower right")
+    ax[0, 0].legend(fontsize=7, loc="upper left")
+    ax[3, 0].legend(fontsize=7, loc="lower left")
+    fig.suptitle(f"butterfly {name}: MuJoCo against model 1 (dotted line: end of the comparison window)")
     return save(fig, out_dir, f"butterfly_{name}.png")
 
 

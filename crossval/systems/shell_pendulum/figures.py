@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from crossval.core.drawing import FigurePart
-from crossval.core.figures import difference_panel, floor, max_envelope, new_figure, reduce_line, save
+from crossval.core.figures import (difference_panel, floor, max_envelope, new_figure, reduce_line, sampled_ticks,
+                                   save)
 
 from .scenarios import PAPER_POSITION_FIGURE
 
@@ -37,7 +38,7 @@ def _formulation_envelope(traj, key):
 
 def figure_open_loop(traj: dict, out: Path) -> str:
     """The paper's Fig. 2: A ball position (inset: torque), B differences on a log scale."""
-    fig, (a, b) = new_figure(2, 1, size=(8, 8))
+    fig, (a, b) = new_figure(2, 1, size=(8, 8.6), bottom=1.25)
     for name, st in _STYLE.items():
         if name in traj:
             a.plot(*reduce_line(traj[name].time, traj[name]["ball_position"]), **st)
@@ -46,10 +47,12 @@ def figure_open_loop(traj: dict, out: Path) -> str:
     a.set_title("A) open loop: raised-cosine pulse; the excess reaction torque doubles the travel")
     a.legend(loc="upper left", fontsize=8)
     a.grid(alpha=0.3)
-    ins = a.inset_axes([0.62, 0.1, 0.35, 0.3])
+    ins = a.inset_axes([0.64, 0.17, 0.33, 0.26])
     ref = traj["analytic_C"]
     ins.step(*reduce_line(ref.time[:-1], ref.inputs["motor_torque"]), where="post", color="k", lw=1)
-    ins.set_title("held motor torque [N m]", fontsize=7)
+    ins.set_title("held motor torque", fontsize=7)
+    ins.set_xlabel("time [s]", fontsize=7, labelpad=1)
+    ins.set_ylabel("τ [N m]", fontsize=7, labelpad=1)
     ins.tick_params(labelsize=7)
     pairs = [("analytic_C", "mujoco_planar", "MuJoCo planar - analytic C", dict(color="tab:blue")),
              ("analytic_C", "mujoco_contact", "MuJoCo contact - analytic C", dict(color="tab:green")),
@@ -68,7 +71,7 @@ def figure_open_loop(traj: dict, out: Path) -> str:
 
 def figure_closed_loop(traj: dict, out: Path) -> str:
     """The paper's Fig. 3: A ball velocity, B motor torque, C differences."""
-    fig, (a, b, c) = new_figure(3, 1, size=(8, 10))
+    fig, (a, b, c) = new_figure(3, 1, size=(8, 10.6), bottom=1.1)
     for name, st in _STYLE.items():
         if name in traj:
             a.plot(*reduce_line(traj[name].time, traj[name]["ball_rate"]), **st)
@@ -86,7 +89,7 @@ def figure_closed_loop(traj: dict, out: Path) -> str:
              ("analytic_C", "mujoco_contact", "MuJoCo contact - analytic C", dict(color="tab:green")),
              ("analytic_excess", "mujoco_excess", "excess: MuJoCo - analytic", dict(color="tab:orange"))]
     difference_panel(c, traj, pairs, "ball_position", DIFF_LABEL, "C) ball location difference",
-                     PAPER_LINE)
+                     PAPER_LINE, ncol=2)
     return save(fig, out, "fig3_closed_loop.png")
 
 
@@ -104,7 +107,8 @@ def figure_convergence(points, orders, out: Path) -> str:
     ax.set_ylabel("max difference to analytic C [m]")
     ax.set_title("planar twin: convergence in the timestep (open loop, 4 ms hold)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    sampled_ticks(ax.xaxis, sorted({p.timestep for p in points}))
+    ax.legend(fontsize=8, loc="center left")
     return save(fig, out, "convergence.png")
 
 

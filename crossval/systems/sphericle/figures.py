@@ -15,7 +15,7 @@ import numpy as np
 
 from analytic.sphericle import linear as lin
 from crossval.core.drawing import FigurePart
-from crossval.core.figures import floor, max_envelope, new_figure, reduce_line, save
+from crossval.core.figures import floor, legend_below, max_envelope, new_figure, reduce_line, sampled_ticks, save
 
 from . import convergence
 from .comparisons import orientation_errors, states
@@ -89,54 +89,63 @@ def track(tu: dict, kk: dict, out_dir: Path) -> str:
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.axis("equal")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left")
     ax.set_title("Contact point on the floor")
     return save(fig, out_dir, "sphericle_track.png")
 
 
 def quasi_velocities(tu: dict, out_dir: Path) -> str:
     """The turning run's quasi-velocities on both sides."""
-    fig, axs = new_figure(4, 1, size=(7, 8), hgap=0.3)
+    fig, axs = new_figure(4, 1, size=(7, 9.4), hgap=0.55)
     a, m = tu[ANALYTIC], tu[MUJOCO]
     for i, ax in enumerate(axs):
         ax.plot(*reduce_line(a.time, a["nu"][:, i]), "k-", lw=2.2, label="analytic")
         ax.plot(*reduce_line(m.time, m["nu"][:, i]), "r--", lw=1.0, label="MuJoCo")
         ax.set_ylabel(f"{NU_LABELS[i]} [rad/s]")
-    axs[0].legend(fontsize=8)
-    axs[-1].set_xlabel("t [s]")
+        ax.set_xlabel("time [s]", labelpad=1)
+    axs[0].legend(fontsize=8, loc="lower left")
     axs[0].set_title("Turning scenario: quasi-velocities nu")
     return save(fig, out_dir, "sphericle_nu.png")
 
 
 def differences(tu: dict, out_dir: Path) -> str:
-    """|analytic - MuJoCo| of the turning run on a log scale, with our track aim."""
-    fig, ax = new_figure(size=(7, 4))
+    """|analytic - MuJoCo| of the turning run on log scales, one unit per panel, with our track aim."""
+    fig, (ax_x, ax_w, ax_o) = new_figure(3, 1, size=(7, 8.4), hgap=0.75, bottom=0.95)
     a, m = tu[ANALYTIC], tu[MUJOCO]
     sa, sm = states(a), states(m)
-    es, _ = orientation_errors(sa, sm)
-    for d, lab in ((np.hypot(*(sa[:, :2] - sm[:, :2]).T), "track |dx| [m]"),
-                   (np.abs(sa[:, 10:12] - sm[:, 10:12]).max(1), "|d w_s| [rad/s]"),
-                   (np.abs(sa[:, 12:14] - sm[:, 12:14]).max(1), "|d (w_uy, w_uz)| [rad/s]"),
-                   (es, "shell orientation [rad]")):
-        t, e, note = max_envelope(a.time, floor(d))
-        ax.semilogy(t, e, label=lab + note)
-    ax.axhline(TRACK_AIM.limit, color="k", ls=":", lw=0.8)
-    ax.set_xlabel("t [s]")
-    ax.legend(fontsize=8)
-    ax.set_title("Turning: analytic - MuJoCo")
+    es, eu = orientation_errors(sa, sm)
+    panels = ((ax_x, "floor track |Δxy| [m]", (("track", np.hypot(*(sa[:, :2] - sm[:, :2]).T), "C0"),)),
+              (ax_w, "|Δ rate| [rad/s]", (("shell w_sx, w_sy", np.abs(sa[:, 10:12] - sm[:, 10:12]).max(1), "C1"),
+                                          ("cart w_uy, w_uz", np.abs(sa[:, 12:14] - sm[:, 12:14]).max(1), "C2"))),
+              (ax_o, "orientation error [rad]", (("shell", es, "C3"), ("cart", eu, "C4"))))
+    for ax, ylabel, lines in panels:
+        notes = []
+        for lab, d, colour in lines:
+            t, e, note = max_envelope(a.time, floor(d))
+            ax.semilogy(t, e, color=colour, label=lab)
+            notes += [note.strip()] if note and note.strip() not in notes else []
+        ax.set_ylabel(ylabel + ("\n" + " ".join(notes) if notes else ""), fontsize=9)
+        ax.set_xlabel("time [s]", labelpad=1)
+        ax.grid(True, which="both", alpha=0.3)
+    ax_x.axhline(TRACK_AIM.limit, color="k", ls=":", lw=1.0, label=f"our aim {TRACK_AIM.limit:g} m")
+    for ax in (ax_x, ax_w, ax_o):
+        legend_below(ax, ncol=2, gap_in=0.42)
+    ax_x.set_title("Turning: analytic - MuJoCo")
     return save(fig, out_dir, "sphericle_diff.png")
 
 
 def convergence_figure(result, dts: np.ndarray, errs: np.ndarray, out_dir: Path) -> str:
     """The 8-s track error against the MuJoCo timestep, with first order and the aim."""
     order = next((r.value for r in result.records if r.metric == "convergence_order"), float("nan"))
-    fig, ax = new_figure(size=(5, 4), top=0.15)
-    ax.loglog(dts, errs, "o-", label=f"track error, 8 s (slope {order:.2f})")
+    fig, ax = new_figure(size=(5.4, 4.4), top=0.15, bottom=0.65)
+    ax.loglog(dts, errs, "o-", label=f"track error, first 8 s (slope {order:.2f})")
     ax.loglog(dts, errs[-1] * dts / dts[-1], "k:", label="first order")
-    ax.axhline(TRACK_AIM.limit, color="r", ls="--", lw=0.8, label="aim 1e-4 m")
+    ax.axhline(TRACK_AIM.limit, color="r", ls="--", lw=0.8, label=f"our aim {TRACK_AIM.limit:g} m")
+    sampled_ticks(ax.xaxis, dts)
+    ax.tick_params(axis="x", labelsize=8)
     ax.set_xlabel("MuJoCo timestep [s]")
     ax.set_ylabel("max track difference [m]")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left")
     return save(fig, out_dir, "sphericle_convergence.png")
 
 
@@ -146,13 +155,14 @@ def longitudinal(st: dict, params, out_dir: Path) -> str:
     xi_mj = lin.longitudinal_state(ms["xy"], ms["cart_quat"], ms["nu"], params)
     xi_lin = st[LINEAR]["xi"]
     rho = params.shell_radius
-    fig, axs = new_figure(2, 1, size=(7, 5), top=0.15, hgap=0.3)
+    fig, axs = new_figure(2, 1, size=(7, 5.6), top=0.15, hgap=0.6)
     axs[0].plot(*reduce_line(ms.time, xi_mj[:, 0] * rho), "r-", label="MuJoCo (0.1 N pulse)")
     axs[0].plot(*reduce_line(ms.time, xi_lin[:, 0] * rho), "k--", label="linear longitudinal")
     axs[0].set_ylabel("x [m]")
-    axs[0].legend(fontsize=8)
+    axs[0].set_xlabel("time [s]", labelpad=1)
+    axs[0].legend(fontsize=8, loc="upper left")
     axs[1].plot(*reduce_line(ms.time, xi_mj[:, 0] - xi_mj[:, 1]), "r-")
     axs[1].plot(*reduce_line(ms.time, xi_lin[:, 0] - xi_lin[:, 1]), "k--")
     axs[1].set_ylabel("cart pitch beta [rad]")
-    axs[1].set_xlabel("t [s]")
+    axs[1].set_xlabel("time [s]")
     return save(fig, out_dir, "sphericle_longitudinal.png")
