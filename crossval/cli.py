@@ -53,13 +53,54 @@ class _Progress:
 
 
 def _table(records) -> str:
-    rows = [("scenario", "reference", "candidate", "metric", "value", "tolerance", "")]
+    from .core.report_model import metric_unit
+    rows = [("scenario", "reference", "candidate", "metric", "value", "unit", "tolerance", "verdict")]
     for r in records:
         tol = "-" if r.tolerance is None else ("≥" if r.bound == "min" else "≤") + f"{r.tolerance:.3g}"
         verdict = {"ok": "ok", "fail": "FAIL", "info": "-", "outside": "OUTSIDE"}[r.verdict]
-        rows.append((r.scenario, r.reference, r.candidate, r.metric, f"{r.value:.3e}", tol, verdict))
+        rows.append((r.scenario, r.reference, r.candidate, r.metric, f"{r.value:.3e}", metric_unit(r.metric),
+                     tol, verdict))
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
-    return "\n".join("  ".join(c.ljust(w) for c, w in zip(row, widths)) for row in rows)
+    return "\n".join("  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in rows)
+
+
+def _headline_block(system, result) -> str:
+    """The headlines of the scenarios that ran: whole run, raw, against their anchors."""
+    heads = system.section(result).headlines
+    if not heads:
+        return ""
+    lines = ["headlines (each scenario's whole run, raw signal, against its anchor):"]
+    for h in heads:
+        unit = "" if h.unit == "1" else f" {h.unit}"
+        against = (f"margin {h.margin:.3g}, {'meets' if h.met else 'MISSES'} {h.anchor} ({h.anchor_kind})"
+                   if h.margin is not None else f"{h.anchor} ({h.anchor_kind})")
+        lines.append(f"  {h.scenario}: {h.quantity} = {h.value:.3g}{unit}; {against}")
+    return "\n".join(lines)
+
+
+def _parameters_line(system, path, params) -> str:
+    """What was read from ``path``: every number of the analytic model's parameters."""
+    import dataclasses
+    import numpy as np
+    if dataclasses.is_dataclass(params):
+        items = [(f.name, getattr(params, f.name)) for f in dataclasses.fields(params)]
+    else:
+        names = getattr(getattr(system, "model", None), "param_names", None) or [
+            f"p{i}" for i in range(len(np.atleast_1d(params)))]
+        items = list(zip(names, np.atleast_1d(params)))
+
+    def show(v):
+        if isinstance(v, (bool, str)) or v is None:
+            return None
+        if isinstance(v, (int, float, np.floating, np.integer)):
+            return f"{float(v):.6g}"
+        try:
+            a = np.asarray(v, dtype=float)
+        except (TypeError, ValueError):
+            return None
+        return "(" + ", ".join(f"{x:.6g}" for x in a.ravel()) + ")" if 0 < a.size <= 9 else None
+    shown = [f"{k} = {t}" for k, v in items if (t := show(v)) is not None]
+    return f"parameters read from {path}: " + ", ".join(shown)
 
 
 def _closing(cases) -> str:
@@ -189,11 +230,18 @@ def _run(args, progress) -> int:
     if args.json:
         from .core.atomic import check_writable_file
         check_writable_file(args.json)
-    records = run(system, [args.model] if args.model else None,
-                  [args.scenario] if args.scenario else None, jobs=jobs,
-                  quick=args.quick, law=law, progress=progress).records
+    result = run(system, [args.model] if args.model else None,
+                 [args.scenario] if args.scenario else None, jobs=jobs,
+                 quick=args.quick, law=law, progress=progress)
+    records = result.records
     progress.close()
-    print(_table(records))
+    if args.model:
+        print(_parameters_line(system, args.model, result.params))
+    block = _headline_block(system, result)
+    if block:
+        print(block)
+    if not args.brief:
+        print(_table(records))
     if args.json:
         from .core.atomic import atomic_write_text
         atomic_write_text(args.json, json.dumps({"cases": [r.to_json() for r in records]}, indent=1))
@@ -269,8 +317,12 @@ def _models() -> int:
         system = get_system(name)
         for path in system.model_paths():
             print(f"{name:16s} {path}")
+    import shutil
+    import textwrap
+    width = max(60, shutil.get_terminal_size((100, 24)).columns)
     for path in sorted((models_dir() / "variants").glob("*.xml")):
-        print(f"{'variant':16s} {path}  ({declared(path)})")
+        print(f"{'variant':16s} {path}")
+        print(textwrap.fill(declared(path), width, initial_indent=" " * 17, subsequent_indent=" " * 17))
     return 0
 
 
@@ -282,6 +334,9 @@ def _sweep(args, progress) -> int:
     axes = [parse_set(s) for s in args.sets]
     n = check_axes(axes, args.max_variants or MAX_VARIANTS)
     jobs = _jobs(args)
+    if args.out is None:
+        args.out = Path("sweep")
+        print(f"crossval sweep: no --out given: writing into {args.out.absolute()}", file=sys.stderr)
     _check_out(args.out)
     base = args.model or system.model_paths()[0]
     params = system.load(base)

@@ -45,12 +45,44 @@ def _shared(parser, *, force: bool = False, outside: bool = False) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress line")
 
 
+def scenario_listing() -> str:
+    """Every registered system's scenarios with their descriptions (read from its bundled model)."""
+    import textwrap
+
+    from .core.errors import CrossvalError
+    from .systems import get_system
+    out = ["systems and their scenarios (crossval run SYSTEM --scenario NAME):"]
+    for name in names():
+        system = get_system(name)
+        try:
+            scenarios = system.scenarios(system.load(system.model_paths()[0]))
+        except (CrossvalError, OSError) as exc:
+            out.append(f"  {name}: its scenarios could not be listed ({exc})")
+            continue
+        out.append(f"  {name}:")
+        for sc in scenarios.values():
+            text = f"{sc.name} ({sc.t_final:g} s): {sc.description}"
+            out.append(textwrap.fill(text, 96, initial_indent="    ", subsequent_indent="      "))
+    return "\n".join(out) + "\n"
+
+
+def _with_scenarios(parser: argparse.ArgumentParser) -> None:
+    """``--help`` of ``parser`` ends with :func:`scenario_listing`, built only when asked for."""
+    base = parser.format_help
+    parser.format_help = lambda: base() + "\n" + scenario_listing()
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="crossval",
         description="Cross-validate analytic Euler-Lagrange models of rolling robots against "
                     "their MuJoCo twins, under identical (zero-order-hold) inputs.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--systems", metavar="FILE.py", action="append",
+                   help="import your own system from FILE.py first (repeatable; before the command): "
+                        "it registers with crossval.systems.register and is then named like the "
+                        "bundled ones")
+    _with_scenarios(p)
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("report", help="write summary.json, report.md, index.html and figures",
                        description="Run every scenario of the bundled models and write the "
@@ -91,9 +123,12 @@ def _run_parser(sub) -> None:
                    help="the variant/sweep mode: fewer analytic sides (e.g. one formulation), "
                         "same thresholds")
     q.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the case records")
+    q.add_argument("--brief", action="store_true",
+                   help="print the headlines and the closing counts only (no case table)")
     q.add_argument("--jobs", type=int, default=None,
                    help="processes (default: all cores; the results are the same for any number)")
     _shared(q, outside=True)
+    _with_scenarios(q)
 
 
 def _sweep_parser(sub) -> None:
@@ -110,7 +145,8 @@ def _sweep_parser(sub) -> None:
                    metavar="ELEMENT.FIELD=START:STOP:N", help="a swept parameter (repeatable)")
     w.add_argument("--scenario", default=None, help="scenario (default: the system's first)")
     w.add_argument("--model", type=Path, default=None, help="base MJCF (default: the bundled one)")
-    w.add_argument("--out", type=Path, default=Path("sweep"), metavar="DIR", help="output folder")
+    w.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="output folder (default: ./sweep, said when the sweep starts)")
     w.add_argument("--jobs", type=int, default=None, help="local processes (default: all cores)")
     w.add_argument("--max-variants", type=int, default=None, metavar="N",
                    help="run a grid larger than 10,000 variants (the default bound)")

@@ -24,10 +24,19 @@ def variants_dir() -> Path:
 
 
 def declared(path: Path) -> str:
-    """The file's header line ``VARIANT: what differs`` (empty if none)."""
-    for line in path.read_text().splitlines():
+    """What differs, as the file's header says it: the ``VARIANT ...: what differs`` line and the
+    lines that continue it (up to a blank line, a line opening with ``(`` or an ``EXPECTED:`` line),
+    whole (empty if there is none)."""
+    lines = Path(path).read_text().splitlines()
+    for i, line in enumerate(lines):
         if "VARIANT" in line:
-            return line.split(":", 1)[-1].strip()
+            text = [line.split(":", 1)[-1].strip()]
+            for more in lines[i + 1:]:
+                s = more.strip()
+                if not s or s.startswith(("(", "EXPECTED:", "-->")):
+                    break
+                text.append(s)
+            return " ".join(t for t in text if t)
     return ""
 
 

@@ -220,7 +220,7 @@ def test_cli_run_passes_on_bundled_model(tmp_path, capsys):
     keys = {"system", "scenario", "reference", "candidate", "metric", "value", "tolerance",
             "passed", "wall_s"}
     assert cases and all(keys <= set(c) for c in cases)
-    assert "passed, 0 failed" in capsys.readouterr().out
+    assert "ok, 0 informational, 0 fail, 0 outside of" in capsys.readouterr().out
 
 
 def test_cli_run_fails_when_a_threshold_fails(edited, capsys):
