@@ -8,7 +8,7 @@ from setuptools import find_packages, setup
 
 setup(
     packages=find_packages(include=["analytic", "analytic.*", "crossval", "crossval.*"])
-    + ["crossval_models"],
+    + ["crossval_models", "crossval_models.variants"],     # variants/ named too: no setuptools warning
     package_dir={"crossval_models": "models_xml"},
-    package_data={"crossval_models": ["*.xml", "variants/*.xml"]},
+    package_data={"crossval_models": ["*.xml"], "crossval_models.variants": ["*.xml"]},
 )

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import functools
 import os
+import sys
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from pathlib import Path
@@ -18,6 +19,15 @@ import pytest
 from crossval.core.mjcf import spec_to_xml
 
 matplotlib.use("Agg")
+
+
+def _warning_to_stderr(message: str) -> None:
+    """MuJoCo's warning as its default handler prints it, without its MUJOCO_LOG.TXT: the tests
+    write nothing into the repository (the warning counters the harness reads are kept)."""
+    print(f"WARNING: {message}", file=sys.stderr, flush=True)
+
+
+mujoco.set_mju_user_warning(_warning_to_stderr)
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models_xml"

@@ -10,6 +10,7 @@ models and runs a quick case from a folder outside the checkout.
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -20,12 +21,34 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
+#: what a copy of the checkout leaves out (the build writes build/ and *.egg-info into its source)
+_NOT_SOURCES = shutil.ignore_patterns(".git", ".venv", "build", "*.egg-info", "__pycache__", ".pytest_cache",
+                                      "report", "MUJOCO_LOG.TXT")
+
+
 @pytest.fixture(scope="module")
-def installed(tmp_path_factory):
+def built(tmp_path_factory):
+    """The wheel, built from a copy of the checkout (the build writes nothing into the repository),
+    and the build's output."""
     tmp = tmp_path_factory.mktemp("wheel")
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
-                    "-q", "-w", str(tmp / "dist"), str(ROOT)], check=True, capture_output=True)
-    wheel = next((tmp / "dist").glob("rolling_crossval-*.whl"))
+    src = tmp / "src"
+    shutil.copytree(ROOT, src, ignore=_NOT_SOURCES, symlinks=True)
+    log = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-v",
+                          "-w", str(tmp / "dist"), str(src)], check=True, capture_output=True, text=True)
+    return tmp, next((tmp / "dist").glob("rolling_crossval-*.whl")), log.stdout + log.stderr
+
+
+def test_the_build_gives_no_setuptools_warning(built):
+    _, wheel, log = built
+    assert "is absent from the `packages` configuration" not in log and "BuildBackendWarning" not in log
+    import zipfile
+    names = zipfile.ZipFile(wheel).namelist()
+    assert "crossval_models/variants/offset_pendulum.xml" in names and "crossval_models/sphericle.xml" in names
+
+
+@pytest.fixture(scope="module")
+def installed(built):
+    tmp, wheel, _ = built
     venv = tmp / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
     py = venv / "bin" / "python"
@@ -58,7 +81,7 @@ def test_wheel_runs_a_quick_case_outside_the_checkout(installed):
     py, site, work = installed
     out = _run(py, work, "run", "shell_pendulum", "--scenario", "open_loop", "--quick", "--quiet")
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "0 failed" in out.stdout
+    assert " 0 fail, 0 outside of " in out.stdout
     where = subprocess.run([str(py), "-c", "import crossval; print(crossval.__file__)"], cwd=work,
                            capture_output=True, text=True).stdout
     assert where.startswith(str(site))
