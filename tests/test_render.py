@@ -308,3 +308,13 @@ def test_legend_reasons_and_missed_headline_in_the_totals():
     assert "because we say so" in text and "1.5 (misses)" in text
     assert "Headlines: 0 of 1 meet their anchor; missed: ball open_loop (1.5 x)." in render_markdown(r)
     assert "issue" not in text.lower()
+
+
+def test_numbers_with_exponents_never_wrap():
+    """A browser may break after an exponent's hyphen ("1.78e-" / "14"): such numbers are kept in a
+    no-wrap span, in prose and in table cells, and a link or code span is left as it is."""
+    assert md.inline("to 1.78e-14 m, [x](#a1e-5) and `3e-4`") == \
+        'to <span class="n">1.78e-14</span> m, <a href="#a1e-5">x</a> and <code>3e-4</code>'
+    page = render_html(_report(prose="Agree to 1.78e-14 m."))
+    assert '<span class="n">1.78e-14</span>' in page and "span.n{white-space:nowrap}" in page
+    assert '<td class="num" data-v="1.234e-10">1.23e-10</td>' in page      # numeric cells: no wrap at all

@@ -60,6 +60,18 @@ def _emphasis(text: str) -> str:
     return _LINK.sub(lambda m: f'<a href="{html.escape(html.unescape(m.group(2)))}">{m.group(1)}</a>', s)
 
 
+_EXPONENT_NUMBER = re.compile(r"(?<![\w.])(-?\d+(?:\.\d+)?e[-+]?\d+)")
+_TAG = re.compile(r"(<[^>]+>)")
+
+
+def nowrap_numbers(fragment: str) -> str:
+    """Numbers with an exponent (``1.78e-14``) in an HTML fragment kept whole on a line: a browser
+    may break after the exponent's hyphen. Tags are left alone."""
+    parts = _TAG.split(fragment)
+    return "".join(p if i % 2 else _EXPONENT_NUMBER.sub(r'<span class="n">\1</span>', p)
+                   for i, p in enumerate(parts))
+
+
 def inline(text: str) -> str:
     """Inline Markdown to HTML: code spans first (their content is literal), then the rest.
 
@@ -73,7 +85,7 @@ def inline(text: str) -> str:
         codes.append(m.group(1))
         return f"\0{len(codes) - 1}\0"
 
-    s = _emphasis(_CODE.sub(keep, text))
+    s = nowrap_numbers(_emphasis(_CODE.sub(keep, text)))
     return _HELD.sub(lambda m: f"<code>{html.escape(codes[int(m.group(1))], quote=False)}</code>", s)
 
 

@@ -162,6 +162,11 @@ def _e(x: object) -> str:
     return html.escape(str(x), quote=True)
 
 
+def _t(x: object) -> str:
+    """A text cell: escaped, its exponent numbers kept whole on a line."""
+    return md.nowrap_numbers(_e(x))
+
+
 def _num_attr(x: float | None) -> str:
     """``data-v`` for numeric sorting (NaN and None sort last, in either direction)."""
     return "" if x is None or not math.isfinite(x) else f' data-v="{float(x)!r}"'
@@ -194,7 +199,7 @@ def _html_summary_row(r: SummaryRow) -> str:
                 extra = " meets" if r.headline.met else " misses"
             tds.append(f'<td class="num{extra}"{_num_attr(sort.get(k))}>{_e(cells[k])}</td>')
         else:
-            tds.append(f"<td>{_e(cells[k])}</td>")
+            tds.append(f"<td>{_t(cells[k])}</td>")
     return f'<tr class="{CLASS[v]}">' + "".join(tds) + "</tr>"
 
 
@@ -232,7 +237,7 @@ def _html_case_row(case: CaseRecord, with_model: bool) -> str:
     v = verdict(case)
     cls = CLASS[v]
     cells = _case_cells(case, with_model)
-    tds = [f"<td>{_e(c)}</td>" for c in cells]
+    tds = [f"<td>{_t(c)}</td>" for c in cells]
     tds[4] = f'<td class="num"{_num_attr(case.value)}>{_e(cells[4])}</td>'
     tds[6] = f'<td class="num"{_num_attr(case.tolerance)}>{_e(cells[6])}</td>'
     tds[7] = f'<td class="verdict v-{cls}">{_e(v)}</td>'
@@ -262,7 +267,7 @@ def _html_errata(section: Section) -> str:
     rows = []
     for e in errata_in_order(section.errata):
         cls = {"erratum": "erratum", "ocr-noise": "ocr"}.get(e.verdict, "agrees")
-        rows.append(f'<tr class="{cls}">' + "".join(f"<td>{_e(c)}</td>" for c in _errata_cells(e)) + "</tr>")
+        rows.append(f'<tr class="{cls}">' + "".join(f"<td>{_t(c)}</td>" for c in _errata_cells(e)) + "</tr>")
     return (f'<h3>Errata</h3><details class="errata"><summary>errata table: {_e(errata_counts(section.errata))}'
             " (real errata first, highlighted)</summary>" + _html_table(ERRATA_COLUMNS, rows, "errata sortable")
             + "</details>")
