@@ -80,8 +80,9 @@ def headlines(system, result) -> list[Headline]:
             obs = worst.metric.split("_max_abs")[0]
             unit = system.units.get(obs, "")
             anchor = "our aim" + (f": ≤ {worst.tolerance:g} {unit}".rstrip() if worst.tolerance is not None else "")
-            heads.append(Headline.of(worst, f"{obs.replace('_', ' ')}, max |Δ| MuJoCo ({worst.candidate}) "
-                                     "vs analytic", unit, anchor, "aim", res.scenario.t_final))
+            twin = "MuJoCo" if worst.candidate == "mujoco" else f"MuJoCo ({worst.candidate})"
+            heads.append(Headline.of(worst, f"{obs.replace('_', ' ')}, max |Δ| {twin} vs analytic", unit,
+                                     anchor, "aim", res.scenario.t_final))
     return heads
 
 

@@ -71,7 +71,7 @@ def _headline_block(system, result) -> str:
         return ""
     lines = ["headlines (each scenario's whole run, raw signal, against its anchor):"]
     for h in heads:
-        unit = "" if h.unit == "1" else f" {h.unit}"
+        unit = " (a ratio)" if h.unit == "1" else f" {h.unit}"
         against = (f"margin {h.margin:.3g}, {'meets' if h.met else 'MISSES'} {h.anchor} ({h.anchor_kind})"
                    if h.margin is not None else f"{h.anchor} ({h.anchor_kind})")
         lines.append(f"  {h.scenario}: {h.quantity} = {h.value:.3g}{unit}; {against}")
@@ -280,8 +280,9 @@ def _report(args, progress) -> int:
               + (f" [{c['model']}]" if c.get("model") else ""))
     for h in data["headlines"]:
         if h["met"] is False:
+            unit = " (a ratio)" if h["unit"] == "1" else f" {h['unit']}"
             print(f"  headline misses its anchor: {h['system']}/{h['scenario']}: {h['quantity']} = "
-                  f"{h['value']:.3g} {h['unit']}, margin {h['margin']:.3g} against {h['anchor']}")
+                  f"{h['value']:.3g}{unit}, margin {h['margin']:.3g} against {h['anchor']}")
     return 3 if outside else 1 if failed else 0
 
 

@@ -13,6 +13,7 @@ CSS = (
     "table{border-collapse:collapse;font-size:0.85em;margin:0.5em 0}td,th{border:1px solid #ccc;"
     "padding:2px 6px;vertical-align:top}th{background:#eef;cursor:pointer;user-select:none}"
     "th[aria-sort=ascending]::after{content:' \u25b2'}th[aria-sort=descending]::after{content:' \u25bc'}"
+    "table.summary td:nth-child(3){min-width:15em}table.summary td:nth-child(6){min-width:11em}"
     "div.wide{overflow-x:auto}span.n{white-space:nowrap}td.num{white-space:nowrap;text-align:right;font-variant-numeric:tabular-nums}"
     "td.num.misses{background:#fde4e4;font-weight:bold}td.num.meets{background:#e6f4e6}"
     "tr.fail td{background:#fde4e4}td.verdict{font-weight:bold;text-align:center;white-space:nowrap}"

@@ -48,7 +48,7 @@ def _row_cells(r: SummaryRow) -> dict[str, str]:
         margin = fmt(t.value / t.tolerance) if t else "-"
     else:
         head = h.quantity if h else "-"
-        value, unit = (fmt(h.value), "" if h is None or h.unit == "1" else h.unit) if h else ("-", "")
+        value, unit = (fmt(h.value), h.unit) if h else ("-", "")
         anchor, kind, margin = (h.anchor, h.anchor_kind, margin_text(h)) if h else ("-", "-", "-")
     n = r.counts
     return {"system": r.section.system, "scenario": group_label(r.section, r.key), "headline": head,
@@ -97,7 +97,7 @@ def _md_legend(report: Report) -> list[str]:
     notes = anchor_notes(report)
     if notes:
         out += ["Anchors and their reasons:", ""]
-        out += [f"* {md.cell(w)}, {md.cell(a)}: {md.cell(why)}" for w, a, why in notes] + [""]
+        out += [f"* {md.cell(w)}: {md.cell(a)}. Why: {md.cell(why)}" for w, a, why in notes] + [""]
     return out
 
 
@@ -215,7 +215,7 @@ def _html_legend(report: Report) -> str:
     notes = anchor_notes(report)
     if notes:
         out += ('<details class="anchors" open><summary>Anchors and their reasons</summary><ul>'
-                + "".join(f"<li><b>{_e(w)}</b>, {_e(a)}: {_e(why)}</li>" for w, a, why in notes)
+                + "".join(f"<li><b>{_e(w)}</b>: {_t(a)}. Why: {_t(why)}</li>" for w, a, why in notes)
                 + "</ul></details>")
     return out
 

@@ -260,9 +260,8 @@ def totals_line(report: Report) -> str:
 
 def anchor_notes(report: Report) -> list[tuple[str, str, str]]:
     """(where, anchor, reason) of every headline that states a reason, aims first."""
-    rows = [(f"{h.system} / {h.scenario}", f"{h.anchor} ({h.anchor_kind})", h.reason)
-            for h in headlines(report) if h.reason]
-    return sorted(rows, key=lambda r: not r[1].endswith("(aim)"))
+    heads = sorted((h for h in headlines(report) if h.reason), key=lambda h: h.anchor_kind != "aim")
+    return [(f"{h.system} / {h.scenario}", h.anchor, h.reason) for h in heads]
 
 
 def check(report: Report) -> None:

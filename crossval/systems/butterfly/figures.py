@@ -34,7 +34,7 @@ def parts(result) -> list[FigurePart]:
 def _outline(params, result, evs, out_dir) -> str:
     o = params.outline
     beta = np.linspace(-np.pi, np.pi, 2000)
-    fig, ax = new_figure(1, 2, size=(11, 5.8), wgap=0.9, bottom=1.35)
+    fig, ax = new_figure(1, 2, size=(11, 5.4), wgap=0.9, bottom=1.1)
     c, pth = o.contact_point(beta), o.centre_path(beta)
     for a in ax:
         a.plot(c[:, 0], c[:, 1], "k-", lw=1, label="outline delta(beta)")
@@ -94,8 +94,7 @@ def _scenario(params, name, runs, ev, out_dir) -> str:
         ok = w & np.isfinite(d)
         td, dd, note = max_envelope(T[ok], floor(d[ok]))
         ax[i, 1].semilogy(td, dd, "k-", lw=0.7, label=quantity.split(",")[0])
-        ax[i, 1].set_ylabel(f"|Δ {quantity.split(',')[0]}| [{unit}]" + (f"\n{note.strip()}" if note else ""),
-                            fontsize=8)
+        ax[i, 1].set_ylabel(f"|Δ {quantity}| [{unit}]" + (f"\n{note.strip()}" if note else ""), fontsize=8)
         ax[i, 1].set_xlabel("time in the comparison window [s]", fontsize=8, labelpad=1)
     e = np.linalg.norm(mj["ball_xz"][:n] - m1["ball_xz"][:n], axis=1)
     ax[1, 1].semilogy(*max_envelope(T[w], floor(e[w]))[:2], "m-", lw=0.7, label="ball position")

@@ -20,10 +20,10 @@ HEADLINES = {
               "our aim: ≤ 2e-5 m"),
     "pd_turn": ("normal_force_whole_run_raw_max_rel_ratio",
                 "normal force, max relative |Δ| MuJoCo vs model 1 where model 1's N > m g/2", "1",
-                "our aim: ≤ 1 %"),
+                "our aim: ≤ 0.01 (1 %)"),
     "contact_loss": ("normal_force_whole_run_raw_max_rel_ratio",
                      "normal force, max relative |Δ| MuJoCo vs model 1 where model 1's N > m g/2", "1",
-                     "our aim: ≤ 1 %"),
+                     "our aim: ≤ 0.01 (1 %)"),
 }
 
 def section(result) -> SectionText:

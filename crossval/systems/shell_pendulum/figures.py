@@ -47,7 +47,7 @@ def figure_open_loop(traj: dict, out: Path) -> str:
     a.set_title("A) open loop: raised-cosine pulse; the excess reaction torque doubles the travel")
     a.legend(loc="upper left", fontsize=8)
     a.grid(alpha=0.3)
-    ins = a.inset_axes([0.64, 0.17, 0.33, 0.26])
+    ins = a.inset_axes([0.64, 0.12, 0.33, 0.23])
     ref = traj["analytic_C"]
     ins.step(*reduce_line(ref.time[:-1], ref.inputs["motor_torque"]), where="post", color="k", lw=1)
     ins.set_title("held motor torque", fontsize=7)

@@ -54,12 +54,13 @@ def headlines(result) -> list[Headline]:
             out.append(Headline.of(r, quantity, unit, f"our aim: ≤ {TRACK_AIM.limit:g} m", "aim", duration,
                                    reason=TRACK_AIM.reason))
         elif scenario == "kinematic":
-            out.append(Headline.of(r, quantity, unit, "our aim: 1.5 x ρ x the cart's largest tilt", "aim",
-                                   duration, reason="the kinematic model ignores the cart's tilt, which moves "
-                                   "the contact point by up to ρ x tilt; the tilt-corrected comparison is a case"))
+            out.append(Headline.of(r, quantity, unit, f"our aim: ≤ {r.tolerance:.3g} m, 1.5 x ρ x the cart's "
+                                   "largest tilt", "aim", duration, reason="the kinematic model ignores the "
+                                   "cart's tilt, which moves the contact point by up to ρ x tilt; the "
+                                   "tilt-corrected comparison is a case"))
         else:
-            out.append(Headline.of(r, quantity, unit, "our aim: the integrator's error bound on this run", "aim",
-                                   duration, reason=BOUND_REASON))
+            out.append(Headline.of(r, quantity, unit, f"our aim: ≤ {r.tolerance:.3g} m, the integrator's error "
+                                   "bound on this run", "aim", duration, reason=BOUND_REASON))
     return out
 
 
