@@ -315,10 +315,11 @@ def test_to_json_keeps_the_stable_layout():
     d = r.to_json()
     assert list(d) == ["system", "scenario", "reference", "candidate", "metric", "value",
                        "tolerance", "passed", "wall_s", "bound", "note", "model", "premise",
-                       "verdict"]
+                       "expected", "verdict"]
     assert d == {"system": "s", "scenario": "sc", "reference": "ref", "candidate": "cand",
                  "metric": "m", "value": 0.5, "tolerance": 1.0, "passed": True, "wall_s": 2.0,
-                 "bound": "max", "note": "why", "model": "", "premise": True, "verdict": "ok"}
+                 "bound": "max", "note": "why", "model": "", "premise": True, "expected": False,
+                 "verdict": "ok"}
     assert json.loads(json.dumps(d)) == d
 
 

@@ -498,3 +498,19 @@ def test_real_report_in_a_browser(browser, real_report):
         frame = np.asarray(im.convert("RGB"))
     assert ghost_on_twin(frame, (255, 102, 0)), "the ghost's outline is not seen on the twin"
     assert "real time" in browser.evaluate("document.querySelector('figure.clip figcaption').textContent")
+
+
+def test_real_report_summary_keeps_its_keys_and_gains_headlines(real_report):
+    """summary.json: every former key kept, and one headline per scenario with its anchor and margin."""
+    data = json.loads((real_report.parent / "summary.json").read_text())
+    assert {"mujoco_version", "numpy_version", "scipy_version", "python_version", "created", "wall_s",
+            "passed", "systems", "cases", "errata", "headlines"} <= set(data)
+    heads = {h["scenario"]: h for h in data["headlines"]}
+    assert set(heads) == {"open_loop", "closed_loop"}
+    for h in heads.values():
+        assert set(h) >= {"system", "scenario", "quantity", "value", "unit", "tolerance", "margin", "anchor",
+                          "anchor_kind", "window_s", "duration_s", "filter"}
+        assert h["filter"] is None and h["window_s"] == [0.0, h["duration_s"]] and h["unit"] == "m"
+        assert h["margin"] == pytest.approx(h["value"] / h["tolerance"]) and h["met"] is (h["margin"] <= 1)
+    assert (heads["open_loop"]["anchor_kind"], heads["closed_loop"]["anchor_kind"]) == ("paper", "aim")
+    assert all("expected" in c for c in data["cases"])

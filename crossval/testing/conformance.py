@@ -21,7 +21,7 @@ from crossval.core.trajectory import Trajectory
 #: the summary.json layout of one case
 KEYS = {"system": str, "scenario": str, "reference": str, "candidate": str, "metric": str,
         "value": float, "tolerance": (float, type(None)), "passed": bool, "wall_s": float,
-        "bound": str, "note": str, "model": str, "premise": bool, "verdict": str}
+        "bound": str, "note": str, "model": str, "premise": bool, "expected": bool, "verdict": str}
 
 
 def check_identity(system: System) -> None:
