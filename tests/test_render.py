@@ -263,6 +263,10 @@ def test_expected_outside_counted_and_shown():
     assert count([meant, _cases()[-1]]).verdict == "outside"
     page = render_html(_report(cases=[meant]))
     assert "outside, as expected" in page and 'data-default-open="false"' in page
+    files = Report("R", [Section("variants", "V", "variants", "", [meant], [], [], [], [], 0.1, per_file=True)],
+                   {}, 0.1, [])
+    (summary,) = Page(render_html(files)).table("summary sortable")
+    assert summary[1][2] == "outside the analytic model: COM off the arm" and summary[1][-1] == "outside, as expected"
 
 
 def test_per_file_section_one_summary_row_per_file():

@@ -9,14 +9,14 @@ Numbers never wrap.
 """
 
 CSS = (
-    "body{font-family:sans-serif;max-width:1280px;margin:2em auto;padding:0 1em;line-height:1.4;color:#222}"
+    "body{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em;line-height:1.4;color:#222}"
     "table{border-collapse:collapse;font-size:0.85em;margin:0.5em 0}td,th{border:1px solid #ccc;"
     "padding:2px 6px;vertical-align:top}th{background:#eef;cursor:pointer;user-select:none}"
     "th[aria-sort=ascending]::after{content:' \u25b2'}th[aria-sort=descending]::after{content:' \u25bc'}"
-    "table.summary td:nth-child(3){min-width:15em}table.summary td:nth-child(6){min-width:11em}"
+    "table.summary td:nth-child(3){min-width:12em}table.summary td:nth-child(6){min-width:9em}"
     "div.wide{overflow-x:auto}span.n{white-space:nowrap}td.num{white-space:nowrap;text-align:right;font-variant-numeric:tabular-nums}"
     "td.num.misses{background:#fde4e4;font-weight:bold}td.num.meets{background:#e6f4e6}"
-    "tr.fail td{background:#fde4e4}td.verdict{font-weight:bold;text-align:center;white-space:nowrap}"
+    "tr.fail td{background:#fde4e4}td.verdict{font-weight:bold;text-align:center}"
     "tr.outside td{background:#fff4d6}td.verdict.v-pass,.key.v-pass{background:#2e7d32;color:#fff}"
     "td.verdict.v-fail,.key.v-fail{background:#c62828;color:#fff}td.verdict.v-info,.key.v-info{background:#e0e0e0}"
     "td.verdict.v-outside,.key.v-outside{background:#f9a825}"

@@ -42,7 +42,8 @@ def _row_cells(r: SummaryRow) -> dict[str, str]:
     """The summary row's cells as text (both pages)."""
     h, t = r.headline, r.tightest
     if r.section.per_file:
-        head = f"tightest case: {t.metric} ({t.scenario})" if t else "-"
+        head = (f"tightest case: {t.metric} ({t.scenario})" if t else
+                f"outside the analytic model: {r.outside_note}" if r.outside_note else "-")
         value, unit = (fmt(t.value), metric_unit(t.metric)) if t else ("-", "")
         anchor, kind = ("its tolerance", "-") if t else ("-", "-")
         margin = fmt(t.value / t.tolerance) if t else "-"

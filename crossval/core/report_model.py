@@ -139,6 +139,8 @@ class SummaryRow:
     wall_s: float
     groups: tuple[tuple[str, Counts], ...] = ()
     tightest: CaseRecord | None = None
+    #: a file's row: the reason of its first outside case (what left the analytic model)
+    outside_note: str = ""
 
     @property
     def scenario(self) -> str:
@@ -223,8 +225,9 @@ def summary_rows(report: Report) -> list[SummaryRow]:
         if s.per_file:
             for key, cases in by.items():
                 per = tuple((sc, count(cs)) for sc, cs in group_by_scenario(cases).items())
+                left = next((c.note for c in cases if c.verdict == "outside"), "")
                 rows.append(SummaryRow(s, key, None, count(cases), max((c.wall_s for c in cases), default=0.0),
-                                       per, tightest(cases)))
+                                       per, tightest(cases), left))
             continue
         heads = {h.scenario: h for h in s.headlines}
         for key in dict.fromkeys([*heads, *by]):
