@@ -7,8 +7,8 @@ not blank, every image decoded (``naturalWidth > 0``) and none shown twice, no
 console error, no uncaught exception and no failed resource load, no literal
 ``**`` and no "issue" in the text, that sorting (``-`` last either way),
 filtering (its counts follow) and the summary's links (they open their group)
-work, and, on the report ``crossval report --animations`` writes, that the
-clip's poster frame shows the analytic ghost on the twin.  The negative tests show each check failing
+work. The report ``crossval report --animations`` writes is opened in
+``test_report_browser_real.py``.  The negative tests show each check failing
 on a page built to fail it.
 
 ``.ci/install-chromium`` installs the Debian package; the tests are skipped
@@ -16,182 +16,21 @@ only when ``/usr/bin/chromium`` is still missing.
 """
 from __future__ import annotations
 
-import base64
-import fcntl
-import io
-import json
-import os
-import select
 import shutil
 import subprocess
-import time
 from dataclasses import replace
 from pathlib import Path
 
-import matplotlib.image as mpimg
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 from PIL import Image
 
+from browser import browser, blank_reason, images_not_loaded, images_shown_twice, text_problems  # noqa: F401
 from crossval.core.records import CaseRecord, Erratum, judge
 from crossval.core.render import Headline, Report, Section, render_html
 
-CHROMIUM = Path("/usr/bin/chromium")
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--window-size=1280,1000"]
-TIMEOUT_S = 30.0
 INSTALL = Path(__file__).resolve().parents[1] / ".ci" / "install-chromium"
-
-
-def _high_fd(fd: int) -> int:
-    """Move ``fd`` to a number >= 10, so that it cannot collide with fds 3 and 4 of the child."""
-    new = fcntl.fcntl(fd, fcntl.F_DUPFD_CLOEXEC, 10)
-    os.close(fd)
-    return new
-
-
-class Browser:
-    """Headless Chromium and one page, spoken to with the DevTools protocol over a pipe."""
-
-    def __init__(self, profile: Path):
-        to_r, to_w = map(_high_fd, os.pipe())
-        from_r, from_w = map(_high_fd, os.pipe())
-        cmd = [str(CHROMIUM), *FLAGS, f"--user-data-dir={profile}", "--remote-debugging-pipe", "about:blank"]
-        self.log = open(profile.parent / "chromium-stderr.txt", "wb")
-        shell = f'exec "$@" 3<&{to_r} 4>&{from_w} {to_r}<&- {from_w}>&-'
-        self.proc = subprocess.Popen(["bash", "-c", shell, "bash", *cmd], pass_fds=(to_r, from_w),
-                                     stdin=subprocess.DEVNULL, stdout=self.log, stderr=self.log)
-        os.close(to_r)
-        os.close(from_w)
-        self.out, self.inp = to_w, from_r
-        self.buf, self.next_id, self.events, self.session, self.current = b"", 0, [], None, None
-
-    def _recv(self, deadline: float) -> dict:
-        while b"\0" not in self.buf:
-            ready, _, _ = select.select([self.inp], [], [], max(0.0, deadline - time.monotonic()))
-            if not ready:
-                raise TimeoutError("Chromium did not answer in time")
-            chunk = os.read(self.inp, 1 << 20)
-            if not chunk:
-                raise EOFError("Chromium closed the DevTools pipe")
-            self.buf += chunk
-        msg, self.buf = self.buf.split(b"\0", 1)
-        return json.loads(msg)
-
-    def call(self, method: str, params: dict | None = None, *, page: bool = True) -> dict:
-        """Send one command and return its result; events that arrive meanwhile are kept."""
-        self.next_id += 1
-        msg = {"id": self.next_id, "method": method, "params": params or {}}
-        if page:
-            msg["sessionId"] = self.session
-        os.write(self.out, json.dumps(msg).encode() + b"\0")
-        deadline = time.monotonic() + TIMEOUT_S
-        while True:
-            reply = self._recv(deadline)
-            if reply.get("id") == self.next_id:
-                if "error" in reply:
-                    raise RuntimeError(f"{method}: {reply['error']}")
-                return reply["result"]
-            self.events.append(reply)
-
-    def open(self, path: Path) -> None:
-        """Open ``path`` in a new tab and wait for its load event."""
-        target = self.call("Target.createTarget", {"url": "about:blank"}, page=False)["targetId"]
-        self.session = self.call("Target.attachToTarget", {"targetId": target, "flatten": True},
-                                 page=False)["sessionId"]
-        self.events = []
-        for domain in ("Runtime", "Log", "Page"):
-            self.call(f"{domain}.enable")
-        self.current = path
-        self.call("Page.navigate", {"url": path.resolve().as_uri()})
-        deadline = time.monotonic() + TIMEOUT_S
-        while not any(e.get("method") == "Page.loadEventFired" for e in self.events):
-            self.events.append(self._recv(deadline))
-        # two animation frames and a pause: late console messages and image decoding arrive
-        self.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
-        self.evaluate("new Promise(r => setTimeout(r, 200))")
-
-    def evaluate(self, expression: str):
-        """The value of a JavaScript expression (promises awaited); a thrown error raises."""
-        r = self.call("Runtime.evaluate", {"expression": expression, "returnByValue": True,
-                                           "awaitPromise": True})
-        if "exceptionDetails" in r:
-            raise RuntimeError(f"{expression}: {r['exceptionDetails']}")
-        return r["result"].get("value")
-
-    def screenshot(self) -> np.ndarray:
-        """The viewport as an RGB(A) float array, decoded by matplotlib."""
-        png = base64.b64decode(self.call("Page.captureScreenshot", {"format": "png"})["data"])
-        return mpimg.imread(io.BytesIO(png), format="png")
-
-    def problems(self) -> list[str]:
-        """Console errors and assertions, uncaught exceptions and error log entries (failed loads)."""
-        out = []
-        for e in self.events:
-            m, p = e.get("method"), e.get("params", {})
-            if m == "Runtime.consoleAPICalled" and p["type"] in ("error", "assert"):
-                out.append("console." + p["type"] + ": " + " ".join(str(a.get("value", a.get("description")))
-                                                                    for a in p["args"]))
-            elif m == "Runtime.exceptionThrown":
-                d = p["exceptionDetails"]
-                out.append("exception: " + d.get("exception", {}).get("description", d.get("text", "")))
-            elif m == "Log.entryAdded" and p["entry"]["level"] == "error":
-                out.append("log: " + p["entry"]["text"] + " " + p["entry"].get("url", ""))
-        return out
-
-    def close(self) -> None:
-        try:
-            self.call("Browser.close", page=False)
-        except (EOFError, TimeoutError, OSError, RuntimeError):
-            pass
-        try:
-            self.proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-        os.close(self.out)
-        os.close(self.inp)
-        self.log.close()
-
-
-@pytest.fixture(scope="module")
-def browser(tmp_path_factory):
-    if not CHROMIUM.exists():
-        pytest.skip("/usr/bin/chromium is missing: .ci/install-chromium installs it (needs root and apt-get)")
-    b = Browser(tmp_path_factory.mktemp("chromium") / "profile")
-    yield b
-    b.close()
-
-
-def images_not_loaded(browser: Browser) -> list[str]:
-    imgs = browser.evaluate("[...document.images].map(i => [i.getAttribute('src'), i.complete, i.naturalWidth])")
-    return [src for src, complete, width in imgs if not (complete and width > 0)]
-
-
-def images_shown_twice(browser: Browser) -> list[str]:
-    """Image files shown more than once on the page (a figure embedded by the prose and again)."""
-    srcs = browser.evaluate("[...document.images].map(i => i.src)")
-    return sorted({s for s in srcs if srcs.count(s) > 1})
-
-
-def text_problems(browser: Browser) -> list[str]:
-    """Literal Markdown bold marks or the word "issue" in the text a reader sees."""
-    text = browser.evaluate("document.body.innerText")
-    out = ["literal ** in: " + text[max(i - 40, 0):i + 40] for i in [text.find("**")] if i >= 0]
-    low = text.lower()
-    return out + ["'issue' in: " + text[max(i - 40, 0):i + 40] for i in [low.find("issue")] if i >= 0]
-
-
-def blank_reason(shot: np.ndarray) -> str:
-    """Why a screenshot counts as blank ('' when it is not): one colour, or almost only background."""
-    rgb = np.round(shot[..., :3] * 255).astype(np.uint32).reshape(-1, 3)
-    colours, counts = np.unique(rgb[:, 0] << 16 | rgb[:, 1] << 8 | rgb[:, 2], return_counts=True)
-    if len(colours) < 2:
-        return "one colour"
-    content = 1.0 - counts.max() / counts.sum()
-    return f"only {content:.2%} of the pixels differ from the background" if content < 0.01 else ""
 
 
 # ---------------------------------------------------------------- the page under test
@@ -417,7 +256,6 @@ def test_checks_catch_a_repeated_image_and_bad_text(browser, tmp_path):
     assert images_shown_twice(browser) == [(tmp_path / "f.png").resolve().as_uri()]
     problems = text_problems(browser)
     assert len(problems) == 2 and "**bold**" in problems[0] and "issue" in problems[1]
-    assert not ghost_on_twin(np.zeros((40, 40, 3), np.uint8), (255, 102, 0))
 
 
 def test_blank_check_catches_a_blank_page(browser, tmp_path):
@@ -450,67 +288,3 @@ def test_install_script_fails_loudly(tmp_path):
     r = _install(tmp_path, tmp_path / "missing")
     assert r.returncode != 0
     assert "install-chromium:" in r.stderr and "missing" in r.stderr, r.stderr
-
-
-# ------------------------------------------------ the real report, as `crossval report` writes it
-@pytest.fixture(scope="module")
-def real_report(tmp_path_factory) -> Path:
-    """``crossval report --animations`` for the shell pendulum (full run and its clip, ~25 s)."""
-    from crossval.cli import main
-    out = tmp_path_factory.mktemp("real") / "report"
-    assert main(["report", "--system", "shell_pendulum", "--out", str(out), "--quiet", "--animations"]) == 0
-    return out / "index.html"
-
-
-def ghost_on_twin(rgb: np.ndarray, colour, reach: int = 3) -> bool:
-    """Pixels of the ghost's outline ``colour`` (RGB 0-255) beside the twin's blue shell, in a frame."""
-    px = rgb[..., :3].astype(int)
-    ghost = np.abs(px - np.asarray(colour)).max(-1) <= 12
-    r, g, b = px[..., 0], px[..., 1], px[..., 2]
-    twin = (b > r + 25) & (b > g)
-    near = twin.copy()
-    for axis in (0, 1):
-        for k in range(1, reach + 1):
-            near |= np.roll(twin, k, axis) | np.roll(twin, -k, axis)
-    return int((ghost & near).sum()) > 20
-
-
-def test_real_report_in_a_browser(browser, real_report):
-    """The page crossval writes: not blank, every figure loaded once, no console error, summary first,
-    no literal ** nor "issue", and the clip's poster frame shows the analytic ghost on the twin."""
-    browser.open(real_report)
-    assert blank_reason(browser.screenshot()) == ""
-    assert browser.evaluate("document.images.length") >= 3
-    assert images_not_loaded(browser) == [] and images_shown_twice(browser) == []
-    assert browser.problems() == []
-    assert text_problems(browser) == []
-    first = browser.evaluate("document.querySelector('table').className")
-    assert "summary" in first, first                   # the landing table comes first
-    html = real_report.read_text()
-    assert "/tmp/" not in html and "shared/seeds" not in html
-    poster = browser.evaluate("document.querySelector('video').poster")
-    loaded = browser.evaluate(f"new Promise(r => {{const i = new Image(); i.onload = () => r(i.naturalWidth);"
-                              f"i.onerror = () => r(0); i.src = {json.dumps(poster)};}})")
-    assert loaded > 0 and poster.startswith("file://")
-    from urllib.parse import urlparse
-    from urllib.request import url2pathname
-    with Image.open(url2pathname(urlparse(poster).path)) as im:
-        frame = np.asarray(im.convert("RGB"))
-    assert ghost_on_twin(frame, (255, 102, 0)), "the ghost's outline is not seen on the twin"
-    assert "real time" in browser.evaluate("document.querySelector('figure.clip figcaption').textContent")
-
-
-def test_real_report_summary_keeps_its_keys_and_gains_headlines(real_report):
-    """summary.json: every former key kept, and one headline per scenario with its anchor and margin."""
-    data = json.loads((real_report.parent / "summary.json").read_text())
-    assert {"mujoco_version", "numpy_version", "scipy_version", "python_version", "created", "wall_s",
-            "passed", "systems", "cases", "errata", "headlines"} <= set(data)
-    heads = {h["scenario"]: h for h in data["headlines"]}
-    assert set(heads) == {"open_loop", "closed_loop"}
-    for h in heads.values():
-        assert set(h) >= {"system", "scenario", "quantity", "value", "unit", "tolerance", "margin", "anchor",
-                          "anchor_kind", "window_s", "duration_s", "filter"}
-        assert h["filter"] is None and h["window_s"] == [0.0, h["duration_s"]] and h["unit"] == "m"
-        assert h["margin"] == pytest.approx(h["value"] / h["tolerance"]) and h["met"] is (h["margin"] <= 1)
-    assert (heads["open_loop"]["anchor_kind"], heads["closed_loop"]["anchor_kind"]) == ("paper", "aim")
-    assert all("expected" in c for c in data["cases"])
