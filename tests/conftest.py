@@ -3,7 +3,9 @@ from __future__ import annotations
 
 import functools
 import os
+import shutil
 import sys
+import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from pathlib import Path
@@ -210,9 +212,22 @@ def pytest_generate_tests(metafunc):
 #   HYPOTHESIS_PROFILE=thorough make test
 
 from hypothesis import HealthCheck, settings  # noqa: E402
+from hypothesis.configuration import set_hypothesis_home_dir  # noqa: E402
 
-settings.register_profile("default", max_examples=4, deadline=None, derandomize=True,
+# Hypothesis keeps caches (its constants, an example database) in a .hypothesis/ folder of the
+# working directory, here the repository: they go to a temporary folder, removed after the run
+_HYPOTHESIS_HOME = tempfile.mkdtemp(prefix="crossval-tests-hypothesis-")
+set_hypothesis_home_dir(_HYPOTHESIS_HOME)
+
+
+def pytest_unconfigure(config):
+    shutil.rmtree(_HYPOTHESIS_HOME, ignore_errors=True)
+
+
+# no example database (database=None): it would be a .hypothesis/ folder in the repository, and the
+# tests write nothing there (the default profile is derandomized: it has nothing to replay)
+settings.register_profile("default", max_examples=4, deadline=None, derandomize=True, database=None,
                           suppress_health_check=[HealthCheck.too_slow])
-settings.register_profile("thorough", max_examples=60, deadline=None,
+settings.register_profile("thorough", max_examples=60, deadline=None, database=None,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
