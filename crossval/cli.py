@@ -54,13 +54,67 @@ class _Progress:
 
 
 def _table(records) -> str:
-    rows = [("scenario", "reference", "candidate", "metric", "value", "tolerance", "")]
+    from .core.report_model import metric_unit
+    rows = [("scenario", "reference", "candidate", "metric", "value", "unit", "tolerance", "verdict")]
     for r in records:
         tol = "-" if r.tolerance is None else ("≥" if r.bound == "min" else "≤") + f"{r.tolerance:.3g}"
         verdict = {"ok": "ok", "fail": "FAIL", "info": "-", "outside": "OUTSIDE"}[r.verdict]
-        rows.append((r.scenario, r.reference, r.candidate, r.metric, f"{r.value:.3e}", tol, verdict))
+        rows.append((r.scenario, r.reference, r.candidate, r.metric, f"{r.value:.3e}", metric_unit(r.metric),
+                     tol, verdict))
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
-    return "\n".join("  ".join(c.ljust(w) for c, w in zip(row, widths)) for row in rows)
+    return "\n".join("  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in rows)
+
+
+def _headline_block(system, result) -> str:
+    """The headlines of the scenarios that ran: whole run, raw, against their anchors."""
+    heads = system.section(result).headlines
+    if not heads:
+        return ""
+    lines = ["headlines (each scenario's whole run, raw signal, against its anchor):"]
+    for h in heads:
+        unit = " (a ratio)" if h.unit == "1" else f" {h.unit}"
+        against = (f"margin {h.margin:.3g}, {'meets' if h.met else 'MISSES'} {h.anchor} ({h.anchor_kind})"
+                   if h.margin is not None else f"{h.anchor} ({h.anchor_kind})")
+        lines.append(f"  {h.scenario}: {h.quantity} = {h.value:.3g}{unit}; {against}")
+    return "\n".join(lines)
+
+
+def _parameters_line(system, path, params) -> str:
+    """What was read from ``path``: every number of the analytic model's parameters."""
+    import dataclasses
+    import numpy as np
+    if dataclasses.is_dataclass(params):
+        items = [(f.name, getattr(params, f.name)) for f in dataclasses.fields(params)]
+    else:
+        names = getattr(getattr(system, "model", None), "param_names", None) or [
+            f"p{i}" for i in range(len(np.atleast_1d(params)))]
+        items = list(zip(names, np.atleast_1d(params)))
+
+    def show(v):
+        if isinstance(v, (bool, str)) or v is None:
+            return None
+        if isinstance(v, (int, float, np.floating, np.integer)):
+            return f"{float(v):.6g}"
+        try:
+            a = np.asarray(v, dtype=float)
+        except (TypeError, ValueError):
+            return None
+        return "(" + ", ".join(f"{x:.6g}" for x in a.ravel()) + ")" if 0 < a.size <= 9 else None
+    shown = [f"{k} = {t}" for k, v in items if (t := show(v)) is not None]
+    return f"parameters read from {path}: " + ", ".join(shown)
+
+
+def _closing(cases) -> str:
+    """``12 ok, 3 informational, 0 fail, 1 outside (1 as expected) of 16 cases``: every verdict apart.
+
+    ``cases`` are records or their JSON dictionaries.
+    """
+    get = (lambda c, k: c[k]) if cases and isinstance(cases[0], dict) else getattr  # noqa: E731
+    verdicts = [get(c, "verdict") for c in cases]
+    expected = sum(get(c, "verdict") == "outside" and get(c, "expected") for c in cases)
+    out = (f"{verdicts.count('ok')} ok, {verdicts.count('info')} informational, {verdicts.count('fail')} fail, "
+           f"{verdicts.count('outside')} outside")
+    return out + (f" ({expected} as expected)" if expected else "") + f" of {len(cases)} cases"
 
 
 def _check_out(out: Path) -> None:
@@ -186,17 +240,23 @@ def _run(args, progress) -> int:
     if args.json:
         from .core.atomic import check_writable_file
         check_writable_file(args.json)
-    records = run(system, [args.model] if args.model else None,
-                  [args.scenario] if args.scenario else None, jobs=jobs,
-                  quick=args.quick, law=law, progress=progress, studies=args.study).records
+    result = run(system, [args.model] if args.model else None,
+                 [args.scenario] if args.scenario else None, jobs=jobs,
+                 quick=args.quick, law=law, progress=progress, studies=args.study)
+    records = result.records
     progress.close()
-    print(_table(records))
+    if args.model:
+        print(_parameters_line(system, args.model, result.params))
+    block = _headline_block(system, result)
+    if block:
+        print(block)
+    if not args.brief:
+        print(_table(records))
     if args.json:
         from .core.atomic import atomic_write_text
         atomic_write_text(args.json, json.dumps({"cases": [r.to_json() for r in records]}, indent=1))
-    failed = [r for r in records if not r.passed]
     outside = [r for r in records if r.verdict == "outside"]
-    print(f"{len(records) - len(failed)} passed, {len(failed)} failed")
+    print(_closing(records))
     for r in outside:
         print(f"crossval: outside the analytic model: {r.scenario}: {r.candidate} "
               f"{r.metric} = {r.value:.3e} (premise: {r.note})", file=sys.stderr)
@@ -246,14 +306,21 @@ def _report(args, progress) -> int:
         data = write(report, out.staging)
         out.commit()
     progress.close()
-    n = len(data["cases"])
-    bad = [c for c in data["cases"] if not c["passed"]]
-    print(f"wrote {args.out}/report.md, index.html, summary.json: {n - len(bad)} of {n} cases pass "
+    cases = data["cases"]
+    failed = [c for c in cases if c["verdict"] == "fail"]
+    outside = [c for c in cases if c["verdict"] == "outside" and not c.get("expected")]
+    print(f"wrote {args.out}/report.md, index.html, summary.json: {_closing(cases)} "
           f"({data['wall_s']:.1f} s)")
-    for c in bad:
+    for c in failed + outside:
         print(f"  {c['verdict'].upper()} {c['system']}/{c['scenario']}: {c['candidate']} vs "
-              f"{c['reference']} {c['metric']} = {c['value']:.3e} (tolerance {c['tolerance']})")
-    return 1 if bad else 0
+              f"{c['reference']} {c['metric']} = {c['value']:.3e} (tolerance {c['tolerance']})"
+              + (f" [{c['model']}]" if c.get("model") else ""))
+    for h in data["headlines"]:
+        if h["met"] is False:
+            unit = " (a ratio)" if h["unit"] == "1" else f" {h['unit']}"
+            print(f"  headline misses its anchor: {h['system']}/{h['scenario']}: {h['quantity']} = "
+                  f"{h['value']:.3g}{unit}, margin {h['margin']:.3g} against {h['anchor']}")
+    return 3 if outside else 1 if failed else 0
 
 
 def _animate(args, progress) -> int:
@@ -265,6 +332,10 @@ def _animate(args, progress) -> int:
         width, height = (int(v) for v in args.size.lower().split("x"))
     except ValueError:
         raise UsageError(f"--size {args.size!r}: expected WIDTHxHEIGHT, e.g. 480x360") from None
+    from .core.animate import MIN_HEIGHT, MIN_WIDTH
+    if width < MIN_WIDTH or height < MIN_HEIGHT:
+        raise UsageError(f"--size {args.size}: below the smallest usable frame, {MIN_WIDTH}x{MIN_HEIGHT} "
+                         "(the view, its text and the difference strip need the room)")
     if args.fps <= 0 or (args.max_frames is not None and args.max_frames < 1):
         raise UsageError("--fps and --max-frames must be positive")
     system = get_system(args.system)
@@ -284,8 +355,12 @@ def _models() -> int:
         system = get_system(name)
         for path in system.model_paths():
             print(f"{name:16s} {path}")
+    import shutil
+    import textwrap
+    width = max(60, shutil.get_terminal_size((100, 24)).columns)
     for path in sorted((models_dir() / "variants").glob("*.xml")):
-        print(f"{'variant':16s} {path}  ({declared(path)})")
+        print(f"{'variant':16s} {path}")
+        print(textwrap.fill(declared(path), width, initial_indent=" " * 17, subsequent_indent=" " * 17))
     return 0
 
 
@@ -297,6 +372,9 @@ def _sweep(args, progress) -> int:
     axes = [parse_set(s) for s in args.sets]
     n = check_axes(axes, args.max_variants or MAX_VARIANTS)
     jobs = _jobs(args)
+    if args.out is None:
+        args.out = Path("sweep")
+        print(f"crossval sweep: no --out given: writing into {args.out.absolute()}", file=sys.stderr)
     _check_out(args.out)
     base = args.model or system.model_paths()[0]
     params = system.load(base)

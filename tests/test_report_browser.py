@@ -3,9 +3,12 @@
 Chromium is driven through ``--remote-debugging-pipe`` (file descriptors 3
 and 4, NUL-separated JSON), so the test needs no Python package beyond the
 standard library.  It checks what a reader would see: a screenshot that is
-not blank, every image decoded (``naturalWidth > 0``), no console error, no
-uncaught exception and no failed resource load, and that sorting and
-filtering the case tables work.  The negative tests show each check failing
+not blank, every image decoded (``naturalWidth > 0``) and none shown twice, no
+console error, no uncaught exception and no failed resource load, no literal
+``**`` and no "issue" in the text, that sorting (``-`` last either way),
+filtering (its counts follow) and the summary's links (they open their group)
+work. The report ``crossval report --animations`` writes is opened in
+``test_report_browser_real.py``.  The negative tests show each check failing
 on a page built to fail it.
 
 ``.ci/install-chromium`` installs the Debian package; the tests are skipped
@@ -13,167 +16,21 @@ only when ``/usr/bin/chromium`` is still missing.
 """
 from __future__ import annotations
 
-import base64
-import fcntl
-import io
-import json
-import os
-import select
 import shutil
 import subprocess
-import time
+from dataclasses import replace
 from pathlib import Path
 
-import matplotlib.image as mpimg
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 from PIL import Image
 
+from browser import browser, blank_reason, images_not_loaded, images_shown_twice, text_problems  # noqa: F401
 from crossval.core.records import CaseRecord, Erratum, judge
 from crossval.core.render import Headline, Report, Section, render_html
 
-CHROMIUM = Path("/usr/bin/chromium")
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--window-size=1280,1000"]
-TIMEOUT_S = 30.0
 INSTALL = Path(__file__).resolve().parents[1] / ".ci" / "install-chromium"
-
-
-def _high_fd(fd: int) -> int:
-    """Move ``fd`` to a number >= 10, so that it cannot collide with fds 3 and 4 of the child."""
-    new = fcntl.fcntl(fd, fcntl.F_DUPFD_CLOEXEC, 10)
-    os.close(fd)
-    return new
-
-
-class Browser:
-    """Headless Chromium and one page, spoken to with the DevTools protocol over a pipe."""
-
-    def __init__(self, profile: Path):
-        to_r, to_w = map(_high_fd, os.pipe())
-        from_r, from_w = map(_high_fd, os.pipe())
-        cmd = [str(CHROMIUM), *FLAGS, f"--user-data-dir={profile}", "--remote-debugging-pipe", "about:blank"]
-        self.log = open(profile.parent / "chromium-stderr.txt", "wb")
-        shell = f'exec "$@" 3<&{to_r} 4>&{from_w} {to_r}<&- {from_w}>&-'
-        self.proc = subprocess.Popen(["bash", "-c", shell, "bash", *cmd], pass_fds=(to_r, from_w),
-                                     stdin=subprocess.DEVNULL, stdout=self.log, stderr=self.log)
-        os.close(to_r)
-        os.close(from_w)
-        self.out, self.inp = to_w, from_r
-        self.buf, self.next_id, self.events, self.session, self.current = b"", 0, [], None, None
-
-    def _recv(self, deadline: float) -> dict:
-        while b"\0" not in self.buf:
-            ready, _, _ = select.select([self.inp], [], [], max(0.0, deadline - time.monotonic()))
-            if not ready:
-                raise TimeoutError("Chromium did not answer in time")
-            chunk = os.read(self.inp, 1 << 20)
-            if not chunk:
-                raise EOFError("Chromium closed the DevTools pipe")
-            self.buf += chunk
-        msg, self.buf = self.buf.split(b"\0", 1)
-        return json.loads(msg)
-
-    def call(self, method: str, params: dict | None = None, *, page: bool = True) -> dict:
-        """Send one command and return its result; events that arrive meanwhile are kept."""
-        self.next_id += 1
-        msg = {"id": self.next_id, "method": method, "params": params or {}}
-        if page:
-            msg["sessionId"] = self.session
-        os.write(self.out, json.dumps(msg).encode() + b"\0")
-        deadline = time.monotonic() + TIMEOUT_S
-        while True:
-            reply = self._recv(deadline)
-            if reply.get("id") == self.next_id:
-                if "error" in reply:
-                    raise RuntimeError(f"{method}: {reply['error']}")
-                return reply["result"]
-            self.events.append(reply)
-
-    def open(self, path: Path) -> None:
-        """Open ``path`` in a new tab and wait for its load event."""
-        target = self.call("Target.createTarget", {"url": "about:blank"}, page=False)["targetId"]
-        self.session = self.call("Target.attachToTarget", {"targetId": target, "flatten": True},
-                                 page=False)["sessionId"]
-        self.events = []
-        for domain in ("Runtime", "Log", "Page"):
-            self.call(f"{domain}.enable")
-        self.current = path
-        self.call("Page.navigate", {"url": path.resolve().as_uri()})
-        deadline = time.monotonic() + TIMEOUT_S
-        while not any(e.get("method") == "Page.loadEventFired" for e in self.events):
-            self.events.append(self._recv(deadline))
-        # two animation frames and a pause: late console messages and image decoding arrive
-        self.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
-        self.evaluate("new Promise(r => setTimeout(r, 200))")
-
-    def evaluate(self, expression: str):
-        """The value of a JavaScript expression (promises awaited); a thrown error raises."""
-        r = self.call("Runtime.evaluate", {"expression": expression, "returnByValue": True,
-                                           "awaitPromise": True})
-        if "exceptionDetails" in r:
-            raise RuntimeError(f"{expression}: {r['exceptionDetails']}")
-        return r["result"].get("value")
-
-    def screenshot(self) -> np.ndarray:
-        """The viewport as an RGB(A) float array, decoded by matplotlib."""
-        png = base64.b64decode(self.call("Page.captureScreenshot", {"format": "png"})["data"])
-        return mpimg.imread(io.BytesIO(png), format="png")
-
-    def problems(self) -> list[str]:
-        """Console errors and assertions, uncaught exceptions and error log entries (failed loads)."""
-        out = []
-        for e in self.events:
-            m, p = e.get("method"), e.get("params", {})
-            if m == "Runtime.consoleAPICalled" and p["type"] in ("error", "assert"):
-                out.append("console." + p["type"] + ": " + " ".join(str(a.get("value", a.get("description")))
-                                                                    for a in p["args"]))
-            elif m == "Runtime.exceptionThrown":
-                d = p["exceptionDetails"]
-                out.append("exception: " + d.get("exception", {}).get("description", d.get("text", "")))
-            elif m == "Log.entryAdded" and p["entry"]["level"] == "error":
-                out.append("log: " + p["entry"]["text"] + " " + p["entry"].get("url", ""))
-        return out
-
-    def close(self) -> None:
-        try:
-            self.call("Browser.close", page=False)
-        except (EOFError, TimeoutError, OSError, RuntimeError):
-            pass
-        try:
-            self.proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-        os.close(self.out)
-        os.close(self.inp)
-        self.log.close()
-
-
-@pytest.fixture(scope="module")
-def browser(tmp_path_factory):
-    if not CHROMIUM.exists():
-        pytest.skip("/usr/bin/chromium is missing: .ci/install-chromium installs it (needs root and apt-get)")
-    b = Browser(tmp_path_factory.mktemp("chromium") / "profile")
-    yield b
-    b.close()
-
-
-def images_not_loaded(browser: Browser) -> list[str]:
-    imgs = browser.evaluate("[...document.images].map(i => [i.getAttribute('src'), i.complete, i.naturalWidth])")
-    return [src for src, complete, width in imgs if not (complete and width > 0)]
-
-
-def blank_reason(shot: np.ndarray) -> str:
-    """Why a screenshot counts as blank ('' when it is not): one colour, or almost only background."""
-    rgb = np.round(shot[..., :3] * 255).astype(np.uint32).reshape(-1, 3)
-    colours, counts = np.unique(rgb[:, 0] << 16 | rgb[:, 1] << 8 | rgb[:, 2], return_counts=True)
-    if len(colours) < 2:
-        return "one colour"
-    content = 1.0 - counts.max() / counts.sum()
-    return f"only {content:.2%} of the pixels differ from the background" if content < 0.01 else ""
 
 
 # ---------------------------------------------------------------- the page under test
@@ -199,6 +56,7 @@ def _gif(path: Path) -> None:
 
 def _report(tmp_path: Path) -> Report:
     _figure(tmp_path / "ball_open_loop.png")
+    _figure(tmp_path / "ball_extra.png")
     _gif(tmp_path / "ball_roll.gif")
     ball = [judge("ball", "open_loop", "analytic_C", "mujoco_planar", "ball_position_max_abs_m",
                   1.5e-10, 1e-8, 0.4, note="paper's Matlab vs Adams agreement"),
@@ -211,16 +69,26 @@ def _report(tmp_path: Path) -> Report:
                  note="capsule jitter band"),
            CaseRecord("butterfly", "pulse", "scenario_premise", "mujoco", "rolling_margin", 0.2,
                       0.5, False, 1.2, "min", "N > m g / 2", "", True)]
-    errata = [Erratum("butterfly", "Surov et al., eq. (12)", "rolling term", "rho (w_b - th') = |ds/dt|",
+    errata = [Erratum("butterfly", "Murad, eq. (5.1)", "mass", "m**2", "m**2", "agrees", "same"),
+              Erratum("butterfly", "Surov et al., eq. (12)", "rolling term", "rho (w_b - th') = |ds/dt|",
                       "rho (w_b - th') = ds_p/dt", "erratum", "dynamic: outline rule misses by mm; a < b & c")]
+    variants = [replace(judge("ball", "open_loop", "analytic_C", "mujoco_planar", "ball_position_max_abs_m",
+                              v, 1e-8, 0.2), model=f"variants/{f}") for f, v in (("heavy.xml", 4e-9),
+                                                                                ("heavy.xml", 5e-9),
+                                                                                ("long.xml", 2e-9))]
+    variants.append(CaseRecord("ball", "load", "model_premise", "mjcf", "premises_left_count", 1.0, 0.0, False,
+                               0.0, "max", "COM off the arm", "variants/offset.xml", True, True))
+    head = Headline("ball", "open_loop", "ball position, max |Δ| to analytic C", 1.5e-10, "m",
+                    "paper (Matlab vs Adams): < 2e-8 m", 2e-8, "paper", "the paper's own figure", (0.0, 10.0), 10.0)
     sections = [
         Section("ball", "Pendulum-driven ball robot", "ball",
-                "### Setup\n\nThe **planar** twin and `mujoco_contact`.\n\n| a | b |\n|---|---|\n| x \\| y | 2 |\n",
-                ball, [], [Headline("ball", "open_loop", "ball position, max |Δ| to analytic C",
-                                    1.5e-10, "m", "paper (Matlab vs Adams): < 2e-8 m")],
-                ["ball_open_loop.png"], ["ball_roll.gif"], 3.1),
+                "### Setup\n\nThe **planar** twin and `mujoco_contact`, **bold with `code`**.\n\n"
+                "| a | b |\n|---|---|\n| x \\| y | 2 |\n\n![the figure](ball_open_loop.png)\n",
+                ball, [], [head], ["ball_open_loop.png", "ball_extra.png"], ["ball_roll.gif"], 3.1),
         Section("butterfly", "Butterfly robot", "butterfly", "Frame and ball on a plate.", fly, errata,
-                [Headline("butterfly", "pulse", "spin rms", 4e-4, "rad/s", "model 1")], [], [], 1.4)]
+                [Headline("butterfly", "pulse", "spin rms", 4e-4, "rad/s", "our aim", 1e-4, "aim", "a reason",
+                          (0.0, 1.6), 1.6)], [], [], 1.4),
+        Section("variants", "Variants", "variants", "Files.", variants, [], [], [], [], 0.6, per_file=True)]
     return Report("Cross-validation report", sections, {"MuJoCo": "3.3.0", "Python": "3.11"}, 4.6,
                   ["P. Ylikorpi et al., Dynamic modeling of a pendulum-driven ball robot, 2017."])
 
@@ -246,19 +114,31 @@ def test_page_is_not_blank(page):
 
 
 def test_every_image_loads(page):
-    assert page.evaluate("document.images.length") == 2      # the PNG figure and the GIF
+    assert page.evaluate("document.images.length") == 3      # two PNG figures and the GIF
     assert images_not_loaded(page) == []
+
+
+def test_no_image_twice(page):
+    assert images_shown_twice(page) == []
+
+
+def test_text_has_no_literal_bold_marks_nor_issue_wording(page):
+    assert text_problems(page) == []
 
 
 def test_no_console_errors(page):
     assert page.problems() == []
 
 
-def test_errata_cell_with_pipe_is_one_cell(page):
+def test_errata_collapsed_real_first_and_pipe_in_one_cell(page):
     rows = page.evaluate("[...document.querySelectorAll('table.errata tbody tr')]"
                          ".map(r => [...r.cells].map(c => c.textContent))")
     assert rows == [["Surov et al., eq. (12)", "rolling term", "rho (w_b - th') = |ds/dt|",
-                     "rho (w_b - th') = ds_p/dt", "erratum", "dynamic: outline rule misses by mm; a < b & c"]]
+                     "rho (w_b - th') = ds_p/dt", "erratum", "dynamic: outline rule misses by mm; a < b & c"],
+                    ["Murad, eq. (5.1)", "mass", "m^2", "m^2", "agrees", "same"]]
+    assert page.evaluate("document.querySelector('details.errata').open") is False
+    assert page.evaluate("getComputedStyle(document.querySelector('table.errata tr.erratum td'))"
+                         ".backgroundColor") == "rgb(253, 228, 228)"
 
 
 def test_summary_links_reach_their_sections(page):
@@ -268,8 +148,10 @@ def test_summary_links_reach_their_sections(page):
 
 
 def test_failing_group_is_open(page):
-    state = page.evaluate("Object.fromEntries([...document.querySelectorAll('details')].map(d => [d.id, d.open]))")
-    assert state == {"ball-open_loop": True, "ball-convergence": False, "butterfly-pulse": True}
+    state = page.evaluate("Object.fromEntries([...document.querySelectorAll('details[id]')]"
+                          ".map(d => [d.id, d.open]))")
+    assert state == {"ball-open_loop": True, "ball-convergence": False, "butterfly-pulse": True,
+                     "variants-heavy": False, "variants-long": False, "variants-offset": False}
     fail_rows = page.evaluate("[...document.querySelectorAll('tr.fail')].map(r => r.closest('table').className)")
     assert fail_rows.count("cases sortable") == 1
 
@@ -277,7 +159,8 @@ def test_failing_group_is_open(page):
 def test_verdict_cells_are_red_and_green(page):
     colours = page.evaluate("Object.fromEntries([...document.querySelectorAll('table.summary td.verdict')]"
                             ".map(td => [td.textContent, getComputedStyle(td).backgroundColor]))")
-    assert colours == {"FAIL": "rgb(198, 40, 40)", "-": "rgb(224, 224, 224)", "outside": "rgb(249, 168, 37)"}
+    assert colours == {"FAIL": "rgb(198, 40, 40)", "-": "rgb(224, 224, 224)", "outside": "rgb(249, 168, 37)",
+                       "ok": "rgb(46, 125, 50)", "outside, as expected": "rgb(253, 231, 169)"}
     ok = page.evaluate("getComputedStyle(document.querySelector('table.cases td.v-pass')).backgroundColor")
     assert ok == "rgb(46, 125, 50)"
 
@@ -300,13 +183,43 @@ def test_sorting_by_value(page):
         ["analytic_excess", "mujoco_contact", "mujoco_planar"]
 
 
+def test_descending_sort_keeps_dashes_last(page):
+    values = "[...document.querySelectorAll('table.summary tbody tr')].map(r => r.cells[7].textContent)"
+    click = "document.querySelectorAll('table.summary th')[7].click()"
+    page.evaluate(click)
+    asc = page.evaluate(values)
+    page.evaluate(click)
+    desc = page.evaluate(values)
+    dashes = asc.count("-")
+    assert dashes >= 2 and asc[-dashes:] == ["-"] * dashes and desc[-dashes:] == ["-"] * dashes
+    assert desc[:-dashes] == asc[:-dashes][::-1] and desc[0] == "4 (misses)"
+
+
+def test_summary_link_opens_its_group(page):
+    assert page.evaluate("document.getElementById('ball-convergence').open") is False
+    page.evaluate("document.querySelector('table.summary a[href=\"#ball-convergence\"]').click()")
+    assert page.evaluate("document.getElementById('ball-convergence').open") is True
+    assert page.evaluate("location.hash") == "#ball-convergence"
+    page.evaluate("document.getElementById('ball-convergence').open = false")
+    rows = page.evaluate("[...document.querySelectorAll('table.summary tbody tr')].filter(r => "
+                         "r.cells[0].textContent === 'variants').map(r => r.cells[1].textContent)")
+    assert [r.split(".xml")[0] for r in rows] == ["heavy", "long", "offset"]   # one row per file
+
+
 def test_filter_box(page):
     visible = ("[...document.querySelectorAll('#ball table.cases tbody tr')].filter(r => r.checkVisibility())"
                ".map(r => r.cells[2].textContent)")
+    counts = ("Object.fromEntries([...document.querySelectorAll('#ball details.cases')]"
+              ".map(d => [d.id, d.querySelector('.counts').textContent]))")
+    before = page.evaluate(counts)
+    assert before == {"ball-open_loop": "2 ok, 1 FAIL, 0 informational",
+                      "ball-convergence": "0 ok, 0 FAIL, 1 informational"}
     page.evaluate("document.querySelector('#ball input.filter').focus()")
     page.call("Input.insertText", {"text": "RK4"})            # typed, as a reader would
     assert page.evaluate(visible) == ["mujoco_RK4"]
     assert page.evaluate("document.getElementById('ball-open_loop').open") is False
+    assert page.evaluate(counts) == {"ball-open_loop": "0 of 3 match: 0 ok, 0 FAIL, 0 informational",
+                                     "ball-convergence": "1 of 1 match: 0 ok, 0 FAIL, 1 informational"}
     clear = ("{const b = document.querySelector('#ball input.filter'); b.value = '';"
              "b.dispatchEvent(new Event('input'))}")
     page.evaluate(clear)
@@ -315,6 +228,7 @@ def test_filter_box(page):
     page.evaluate(clear)
     assert sorted(page.evaluate(visible)) == ["analytic_excess", "mujoco_contact", "mujoco_planar"]
     assert page.evaluate("document.getElementById('ball-convergence').open") is False
+    assert page.evaluate(counts) == before
     assert page.problems() == []
 
 
@@ -331,6 +245,17 @@ def test_checks_catch_a_broken_page(browser, tmp_path):
     assert any("undefinedFunction" in p for p in problems), problems
     assert any("missing.png" in p for p in problems), problems
     assert blank_reason(browser.screenshot()) != ""
+
+
+def test_checks_catch_a_repeated_image_and_bad_text(browser, tmp_path):
+    _figure(tmp_path / "f.png")
+    bad = tmp_path / "twice.html"
+    bad.write_text("<!doctype html><html><body><p>see the **bold** text of the issue</p>"
+                   "<img src='f.png'><img src='f.png'></body></html>")
+    browser.open(bad)
+    assert images_shown_twice(browser) == [(tmp_path / "f.png").resolve().as_uri()]
+    problems = text_problems(browser)
+    assert len(problems) == 2 and "**bold**" in problems[0] and "issue" in problems[1]
 
 
 def test_blank_check_catches_a_blank_page(browser, tmp_path):
@@ -363,26 +288,3 @@ def test_install_script_fails_loudly(tmp_path):
     r = _install(tmp_path, tmp_path / "missing")
     assert r.returncode != 0
     assert "install-chromium:" in r.stderr and "missing" in r.stderr, r.stderr
-
-
-# ------------------------------------------------ the real report, as `crossval report` writes it
-@pytest.fixture(scope="module")
-def real_report(tmp_path_factory) -> Path:
-    """``crossval report`` for the shell pendulum (full run, ~10 s), into a fresh folder."""
-    from crossval.cli import main
-    out = tmp_path_factory.mktemp("real") / "report"
-    assert main(["report", "--system", "shell_pendulum", "--out", str(out), "--quiet"]) == 0
-    return out / "index.html"
-
-
-def test_real_report_in_a_browser(browser, real_report):
-    """The page crossval writes: not blank, every figure loaded, no console error, summary first."""
-    browser.open(real_report)
-    assert blank_reason(browser.screenshot()) == ""
-    assert browser.evaluate("document.images.length") >= 3
-    assert images_not_loaded(browser) == []
-    assert browser.problems() == []
-    first = browser.evaluate("document.querySelector('table').className")
-    assert "summary" in first, first                   # the landing table comes first
-    html = real_report.read_text()
-    assert "/tmp/" not in html and "shared/seeds" not in html

@@ -53,35 +53,53 @@ def table(report: EquationReport, quiet: bool = False) -> str:
     return "\n".join(lines)
 
 
-def markdown(report: EquationReport) -> str:
-    """The report's section: what was checked, the table, and the sentence of every flagged term."""
+def intro(report: EquationReport) -> str:
+    """The section's opening (Markdown): what the check compares, and its tally."""
     ok, named, bad = counts(report)
-    out = [f"### {HEADING}", "",
-           f"Each analytic model's equations of motion are compared with MuJoCo's own at "
-           f"{report.states} seeded random states per model and {report.along} states along "
-           f"each scenario's reference run: MuJoCo's joint-space inertia and forces projected "
-           f"on the model's admissible motions, r = J^T (M qacc + qfrc_bias - qfrc_passive - "
-           f"qfrc_actuator), where ideal contact and constraint forces drop out, so contact "
-           f"softness, the solver and the timestep do not enter. The residual of each equation "
-           f"is split into the configuration, input, velocity (odd: damping; even: Coriolis and "
-           f"centrifugal) and inertia terms by evaluation at structured states; the kinematic "
-           f"records check that the model's velocities satisfy MuJoCo's constraints and that "
-           f"the state map is consistent. Random states: {report.box}.", "",
-           f"**{ok} records agree, {named} name the defect of a deliberately wrong model, "
-           f"{bad} fail** ({report.wall_s:.1f} s of computation).", ""]
-    out += md.table(COLUMNS, [_cells(r) for r in report.records])
-    flagged = [(r, t) for r in report.records for t in r.flagged]
-    if flagged:
-        out += ["", "Named terms:", ""]
-        out += [f"- {r.model} against {r.twin}: {t.text}" for r, t in flagged]
-    bad_unflagged = [r for r in report.records if not r.passed and not r.flagged]
-    out += [f"- {r.model} against {r.twin}, {r.equation}: {r.text}" for r in bad_unflagged]
+    return "\n".join([
+        f"### {HEADING}", "",
+        f"Each analytic model's equations of motion are compared with MuJoCo's own at "
+        f"{report.states} seeded random states per model and {report.along} states along each "
+        f"scenario's reference run: MuJoCo's joint-space inertia and forces projected on the "
+        f"model's admissible motions, r = J^T (M qacc + qfrc_bias - qfrc_passive - "
+        f"qfrc_actuator), where ideal contact and constraint forces drop out, so contact "
+        f"softness, the solver and the timestep do not enter. The residual of each equation is "
+        f"split into the configuration, input, velocity (odd: damping; even: Coriolis and "
+        f"centrifugal) and inertia terms by evaluation at structured states; the kinematic "
+        f"records check that the model's velocities satisfy MuJoCo's constraints and that the "
+        f"state map is consistent. Random states: {report.box}.", "",
+        f"**{ok} records agree, {named} name the defect of a deliberately wrong model, {bad} "
+        f"fail** ({report.wall_s:.1f} s of computation)."])
+
+
+def rows(report: EquationReport) -> list[list[str]]:
+    """The table's cells, one row per record (:data:`COLUMNS`)."""
+    return [_cells(r) for r in report.records]
+
+
+def named(report: EquationReport) -> list[str]:
+    """One sentence per named term (and per failing record without one)."""
+    out = [f"{r.model} against {r.twin}: {t.text}" for r in report.records for t in r.flagged]
+    out += [f"{r.model} against {r.twin}, {r.equation}: {r.text}" for r in report.records
+            if not r.passed and not r.flagged]
+    return out
+
+
+def markdown(report: EquationReport) -> str:
+    """The whole section as Markdown (the intro, the table, the named terms)."""
+    out = [intro(report), ""] + md.table(COLUMNS, rows(report))
+    terms = named(report)
+    if terms:
+        out += ["", "Named terms:", ""] + [f"- {t}" for t in terms]
     return "\n".join(out)
 
 
 def headline(report: EquationReport) -> Headline:
-    """The summary table's row: the largest relative residual of a correct model's equation."""
-    values = [r.relative for r in report.records if r.kind == "dynamics" and not r.expected_defect]
+    """The summary table's row: the correct models' dynamics record nearest its tolerance (the
+    rounding tolerance, or ten times the stated difference bound where the map is differenced),
+    over every state the check drew."""
+    dyn = [r for r in report.records if r.kind == "dynamics" and not r.expected_defect]
+    worst = max(dyn, key=lambda r: r.value / r.tolerance)
     return Headline(report.system, SCENARIO, "largest relative residual of a correct model's "
-                    "equations", max(values, default=float("nan")), "1",
-                    "rounding: <= 1e-12 of the terms")
+                    "equations (MuJoCo's projected on the model's motions)", worst.value, "1",
+                    "rounding of the terms", worst.tolerance, "aim", worst.note)
