@@ -243,9 +243,9 @@ def run_sweep(system, base: Path, axes: list[Axis], scenario: str, out: Path, *,
     check_axes(axes, max_variants)
     client = _connect(scheduler) if scheduler else None
     try:
+        params = system.load(base)          # every file check first: MjSpec reads includes too
         preflight(system, Path(base), axes)
         # derive and compile once in this process: the forked workers inherit it
-        params = system.load(base)
         sc = system.scenarios(params, True)[scenario]
         system.prepare(params, system.sides(params, [Path(base)], sc, True))
         with OutputFolder(out, tool="crossval sweep", force=force) as folder:

@@ -12,6 +12,7 @@ import hashlib
 import math
 
 import os
+import stat
 from pathlib import Path
 
 import mujoco
@@ -70,6 +71,8 @@ def _memo_key(path: str | Path, allow_outside: bool) -> tuple | None:
     """
     try:
         p = Path(path).resolve()
+        if not stat.S_ISREG(os.stat(p).st_mode):      # a FIFO is never opened: it could block
+            return None
         data = p.read_bytes()
     except (OSError, ValueError):
         return None

@@ -1,15 +1,19 @@
 """Checks of an MJCF file before MuJoCo compiles it, and MuJoCo's messages in one line.
 
 * :func:`check_model_file` -- the path is a readable, non-empty regular file;
-  a missing file, a folder, an unreadable file and an empty file are each
-  named as such.
+  a missing file, a folder, a FIFO or device (never opened: a read could block
+  for ever), an unreadable file and an empty file are each named as such.
 * :func:`check_xml_numbers` -- a NaN or infinity written in the file is named
   by element and attribute, as written (MuJoCo compiles some silently).
 * :func:`check_confined` -- every file the MJCF makes MuJoCo read
   (``<include>``, mesh/hfield/skin/texture/flexcomp/model ``file*``
   attributes, and the ``<compiler meshdir/texturedir/assetdir>`` prefixes)
   lies inside the model's folder, so that a variant never reads, and a sweep
-  never copies, a file from elsewhere.
+  never copies, a file from elsewhere. Paths are combined and normalised as
+  text, as MuJoCo does (:func:`joined`), before the file system follows any
+  link; a DOCTYPE or entity declaration, which Python's parser would expand
+  and MuJoCo's would not, is refused outright; a referenced FIFO or device is
+  refused before anything opens it.
 * :func:`one_line` -- MuJoCo's multi-line messages folded into one line.
 """
 from __future__ import annotations
@@ -18,6 +22,7 @@ import os
 import re
 import stat
 import xml.etree.ElementTree as ET
+from xml.parsers import expat
 from pathlib import Path
 
 from .errors import ModelError
@@ -65,7 +70,8 @@ def check_model_file(path: str | os.PathLike) -> Path:
     if stat.S_ISDIR(st.st_mode):
         raise ModelError(p, "is a folder, not an MJCF file")
     if not stat.S_ISREG(st.st_mode):
-        raise ModelError(p, "is not a regular file")
+        kind = next((k for test, k in _SPECIAL if test(st.st_mode)), "special")
+        raise ModelError(p, f"is {kind}, not a regular file: give the MJCF file itself")
     try:
         with open(p, "rb") as fh:
             head = fh.read(4096)
@@ -88,15 +94,72 @@ _DIR_OF = {"mesh": "meshdir", "hfield": "meshdir", "skin": "meshdir", "flexcomp"
            "texture": "texturedir", "model": None}
 
 
+class _Declaration(Exception):
+    """A DOCTYPE or entity declaration met by the pre-pass of :func:`_parse`."""
+
+
+def _refuse_declarations(data: bytes, file: Path, model: Path) -> None:
+    """ModelError for a DOCTYPE or an entity declaration anywhere in ``data``.
+
+    Python's parser expands the entities a DOCTYPE declares; MuJoCo's does not (it keeps
+    ``&f;`` as text), so the two would read different paths out of one attribute. Such a
+    file is refused outright, before either expands anything (the billion laughs included).
+    """
+    parser = expat.ParserCreate()
+
+    def refuse(*_):
+        raise _Declaration
+
+    parser.StartDoctypeDeclHandler = refuse
+    parser.EntityDeclHandler = refuse
+    try:
+        parser.Parse(data, True)
+    except _Declaration:
+        where = "" if file == model else f"{file}: "
+        raise ModelError(model, f"{where}line {parser.CurrentLineNumber}: a DOCTYPE or entity "
+                                "declaration; model files may not declare XML entities "
+                                "(MuJoCo does not expand them as Python does): remove it") from None
+    except expat.ExpatError:
+        pass                                     # a syntax error: named by the parse that follows
+
+
 def _parse(file: Path, model: Path) -> ET.Element:
     try:
-        return ET.parse(file).getroot()
+        data = file.read_bytes()
+    except OSError as exc:
+        raise ModelError(model, f"cannot read {file} ({exc.strerror})") from None
+    _refuse_declarations(data, file, model)
+    try:
+        return ET.fromstring(data)
     except ET.ParseError as exc:
         where = "" if file == model else f" in {file}"
         raise ModelError(model, f"could not load the MJCF: XML syntax error{where}: "
                                 f"{one_line(str(exc))}") from None
-    except OSError as exc:
-        raise ModelError(model, f"cannot read {file} ({exc.strerror})") from None
+
+
+def joined(*parts: str | os.PathLike) -> Path:
+    """Path parts joined and normalised as text, the way MuJoCo combines a file name with its
+    folders: ``a/../b`` is ``b`` whether ``a`` exists or not (measured with MuJoCo 4.2: an
+    ``<include file="nothere/../../x.xml">`` reads ``../x.xml``). Symbolic links are then
+    followed by the file system, as when MuJoCo opens the result."""
+    return Path(os.path.normpath(os.path.join(*map(os.fspath, parts))))
+
+
+_SPECIAL = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
+            (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+
+
+def _is_file(model: Path, what: str, path: Path) -> bool:
+    """Whether ``path`` is a regular file; ModelError if it is a FIFO, device or socket (reading
+    one could block for ever), so that nothing ever opens it."""
+    try:
+        mode = os.stat(path).st_mode
+    except (OSError, ValueError):
+        return False
+    for test, kind in _SPECIAL:
+        if test(mode):
+            raise ModelError(model, f"{what}: {path} is {kind}, not a regular file")
+    return stat.S_ISREG(mode)
 
 
 def _expand(model: Path, check, parents: dict | None = None) -> list[tuple[ET.Element, Path]]:
@@ -116,9 +179,11 @@ def _expand(model: Path, check, parents: dict | None = None) -> list[tuple[ET.El
             if el.tag != "include" or "file" not in el.attrib:
                 continue
             name = el.attrib["file"]
-            found = [c for c in dict.fromkeys((base / name, file.parent / name)) if c.is_file()]
+            what = f"<include file={name!r}>"
+            found = [c for c in dict.fromkeys((joined(base, name), joined(file.parent, name)))
+                     if _is_file(model, what, c)]
             for c in found:
-                check(f"<include file={name!r}>", c)
+                check(what, c)
             if found:
                 nxt = found[0].resolve()
                 if nxt in chain:
@@ -193,19 +258,21 @@ def check_confined(path: str | os.PathLike, allow_outside: bool = False) -> tupl
                          if k in el.attrib})
             strip = el.attrib.get("strippath", str(strip)).lower() == "true"
     for key, value in dirs.items():
-        check(f"<compiler {key}={value!r}>", base / value)
+        check(f"<compiler {key}={value!r}>", joined(base, value))
     found: list[Path] = []
     for el, folder in elements:
         if el.tag == "include":
-            found += [c.resolve() for c in {base / el.attrib.get("file", ""),
-                                            folder / el.attrib.get("file", "")} if c.is_file()]
+            name = el.attrib.get("file", "")
+            found += [c.resolve() for c in dict.fromkeys((joined(base, name), joined(folder, name)))
+                      if c.is_file()]
             continue
         for attr, value in el.attrib.items():
             if not attr.startswith("file"):
                 continue
+            what = f"<{el.tag} {attr}={value!r}>"
             for c in _candidates(el.tag, value, dirs, base, folder, strip):
-                if c.is_file():
-                    check(f"<{el.tag} {attr}={value!r}>", c)
+                if _is_file(model, what, c):
+                    check(what, c)
                     found.append(c.resolve())
     return tuple(dict.fromkeys(found))
 
@@ -223,5 +290,5 @@ def _candidates(tag: str, value: str, dirs: dict, base: Path, folder: Path, stri
     out = []
     for pre in prefixes:
         for name in names:
-            out += [base / pre / sub / name, base / pre / name]
+            out += [joined(base, pre, sub, name), joined(base, pre, name)]
     return dict.fromkeys(out)

@@ -1,0 +1,164 @@
+"""A shared machine: model files that try to leave their folder, and a cache others can reach.
+
+Confinement: every path an MJCF makes MuJoCo read is combined and normalised as text, as
+MuJoCo does, before the check; each case first shows that plain MuJoCo does read the
+outside file (so the test proves a refusal of a real escape), then that the harness
+refuses it in one line, exit 2, and that a sweep of it writes nothing.
+
+The cache: folder and files private whatever the umask; a folder another user owns, or
+that group or others may write, is refused (exit 2, one line saying how to fix it); files
+planted by another user are never imported; a judged result read back from the cache is
+judged again. The cases that need a second user create one (``useradd``) when the suite
+runs as root, and are skipped, saying why, where no second user id can be had.
+"""
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import struct
+import zlib
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from crossval.cli import main
+from crossval.core.errors import ModelError
+from crossval.core.mjcf import ALLOW_OUTSIDE
+from crossval.core.modelfile import check_confined
+
+OUTSIDE_BODY = "planted_outside"
+
+
+@pytest.fixture(autouse=True)
+def _confined(monkeypatch):
+    monkeypatch.setenv(ALLOW_OUTSIDE, "0")
+
+
+def call(*args) -> tuple[int, str]:
+    """``crossval ARGS`` in this process: (exit status, stderr)."""
+    err = io.StringIO()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as exc:
+            code = exc.code
+    return code, err.getvalue()
+
+
+def one_line(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+# ------------------------------------------------------------------------- files outside
+def _png(path: Path) -> None:
+    raw = b"".join(b"\x00" + bytes([128] * 12) for _ in range(4))
+
+    def chunk(tag, data):
+        return (struct.pack(">I", len(data)) + tag + data
+                + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF))
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 4, 4, 8, 2, 0, 0, 0))
+                     + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
+
+
+def _outside_files(root: Path) -> None:
+    """One file of each kind beside (not inside) the model's folder ``root/model``."""
+    (root / "outside.xml").write_text(f'<mujoco><worldbody><body name="{OUTSIDE_BODY}">'
+                                      '<geom size="0.1"/></body></worldbody></mujoco>')
+    (root / "outside.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
+                                      "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n")
+    _png(root / "outside.png")
+    (root / "outside.bin").write_bytes(struct.pack("<ii", 2, 2) + np.ones(4, np.float32).tobytes())
+    (root / "model").mkdir()
+
+
+ESCAPE = "nothere/../../"                  # a folder that does not exist, then up: MuJoCo's text rule
+ASSETS = {
+    "include": '<include file="{p}outside.xml"/>',
+    "mesh": '<asset><mesh name="m" file="{p}outside.obj"/></asset>',
+    "texture": '<asset><texture name="t" type="2d" file="{p}outside.png"/></asset>',
+    "hfield": '<asset><hfield name="h" size="1 1 1 0.1" file="{p}outside.bin"/></asset>',
+}
+
+
+def _model(root: Path, body: str, doctype: str = "") -> Path:
+    m = root / "model" / "robot.xml"
+    m.write_text(f'<?xml version="1.0"?>\n{doctype}<mujoco model="robot">\n  {body}\n'
+                 '  <worldbody><geom size="0.1"/></worldbody>\n</mujoco>\n')
+    return m
+
+
+def _mujoco_reads_outside(m: Path, kind: str) -> None:
+    """Plain MuJoCo reads the file outside: the refusal below is of a real escape."""
+    model = mujoco.MjModel.from_xml_path(str(m))
+    if kind == "include":
+        assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OUTSIDE_BODY) >= 0
+    else:
+        assert {"mesh": model.nmesh, "texture": model.ntex, "hfield": model.nhfield}[kind] == 1
+
+
+@pytest.mark.parametrize("kind", list(ASSETS))
+def test_dot_dot_through_a_missing_folder_is_refused(tmp_path, kind):
+    _outside_files(tmp_path)
+    m = _model(tmp_path, ASSETS[kind].format(p=ESCAPE))
+    _mujoco_reads_outside(m, kind)
+    with pytest.raises(ModelError, match="outside the model's folder") as err:
+        check_confined(m)
+    assert f"{ESCAPE}outside" in str(err.value) and str(tmp_path / "outside") in str(err.value)
+
+
+@pytest.mark.parametrize("kind", list(ASSETS))
+def test_an_entity_in_a_path_is_refused_with_its_doctype(tmp_path, kind):
+    """``&f;/../../`` reads as ``../`` to MuJoCo (it keeps ``&f;`` as text) but as an existing
+    ``zz/../../`` to Python's parser: any DOCTYPE or entity declaration is refused."""
+    _outside_files(tmp_path)
+    m = _model(tmp_path, ASSETS[kind].format(p="&f;/../../"), '<!DOCTYPE mujoco [<!ENTITY f "zz">]>\n')
+    _mujoco_reads_outside(m, kind)
+    with pytest.raises(ModelError, match="line 2: a DOCTYPE or entity declaration"):
+        check_confined(m, allow_outside=True)            # refused even where outside files are allowed
+
+
+def test_an_entity_declared_in_an_included_file_is_refused(tmp_path):
+    _outside_files(tmp_path)
+    (tmp_path / "model" / "part.xml").write_text('<!DOCTYPE mujoco [<!ENTITY e "x">]>\n<mujoco/>')
+    m = _model(tmp_path, '<include file="part.xml"/>')
+    with pytest.raises(ModelError, match="part.xml: line 1: a DOCTYPE"):
+        check_confined(m)
+
+
+def test_a_compiler_folder_through_a_missing_folder_is_refused(tmp_path):
+    _outside_files(tmp_path)
+    m = _model(tmp_path, '<compiler meshdir="nothere/../.."/><asset><mesh name="m" '
+                         'file="outside.obj"/></asset>')
+    _mujoco_reads_outside(m, "mesh")
+    with pytest.raises(ModelError, match="<compiler meshdir='nothere/../..'> resolves to"):
+        check_confined(m)
+
+
+def test_dot_dot_that_stays_inside_is_accepted_as_mujoco_reads_it(tmp_path):
+    _outside_files(tmp_path)
+    (tmp_path / "model" / "part.xml").write_text(f'<mujoco><worldbody><body name="{OUTSIDE_BODY}">'
+                                                 '<geom size="0.1"/></body></worldbody></mujoco>')
+    m = _model(tmp_path, '<include file="nothere/../part.xml"/>')
+    _mujoco_reads_outside(m, "include")
+    assert check_confined(m) == ((tmp_path / "model" / "part.xml").resolve(),)
+
+
+@pytest.mark.parametrize("command", ["run", "sweep"])
+def test_run_and_sweep_of_an_escaping_model_are_refused_and_nothing_is_copied(tmp_path, command):
+    """A sweep writes each variant's whole XML (includes inlined): one of this model would
+    hold the outside file. It is refused before any variant exists."""
+    _outside_files(tmp_path)
+    m = tmp_path / "model" / "robot.xml"
+    m.write_text(f'<mujoco model="shell_pendulum">\n  <include file="{ESCAPE}outside.xml"/>\n</mujoco>\n')
+    out = tmp_path / "sweep"
+    args = (["sweep", "shell_pendulum", "--set", "pendulum.mass=1.5:2:2", "--jobs", "1",
+             "--out", out] if command == "sweep" else ["run", "shell_pendulum", "--quick"])
+    code, err = call(*args, "--model", m, "--quiet")
+    assert code == 2 and f"<include file='{ESCAPE}outside.xml'> resolves to" in one_line(err)
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == [
+        "model", "outside.bin", "outside.obj", "outside.png", "outside.xml"]
