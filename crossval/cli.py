@@ -149,14 +149,12 @@ def main(argv: list[str] | None = None) -> int:
 
 def _user_input(system, path: Path, scenario: str | None):
     """The ``law=`` hook for ``--input``: the file read and checked before any simulation."""
-    from .core.inputs import read_csv, with_input
+    from .core.inputs import UserInput
 
     if scenario is None:
         raise UsageError(f"--input {path}: name the scenario whose duration and hold period it "
                          "replaces (--scenario)")
-    columns, times, values, lines = read_csv(path)
-    return lambda sc: with_input(sc, times, values, columns, system.actuator_channels, str(path),
-                                 lines)
+    return UserInput.read(path, system.actuator_channels)
 
 
 def _jobs(args) -> int:

@@ -332,6 +332,55 @@ def test_input_csv_errors_name_the_file_and_row(cli, tmp_path, system, scenario,
     refused(cli(*args), 2, f, named)
 
 
+LONG_FIELD = "1" * 131_073                    # one character over the csv module's field limit
+
+
+@pytest.mark.parametrize("text,named", [
+    ("time,pendulum_motor\n0,0.1\n0.001,0.2\n0.001,0.3\n", "must increase strictly (row 4)"),
+    ("time,pendulum_motor\n0,0.1\n5,0.2\n20,0\n", "row 4: time 20 s is after the end of the scenario (10 s)"),
+    ("time,pendulum_motor\n0,0.1\n" + "".join(f"{10 + k * 1e-3:.3f},0\n" for k in range(1, 2001)),
+     "row 3: time 10.001 s is after the end"),
+    ("time,pendulum_motor\n", "a header and no data rows"),
+    ("time,pendulum_motor\n0," + LONG_FIELD + "\n", "row 2: field larger than field limit"),
+    ("time,pendulum_motor\n0,0\n0.5,1e300\n", "row 3, column 'pendulum_motor': 1e+300 is beyond 1e+12"),
+    ("time,pendulum_motor\n0,0\n0.5,-1e13\n", "row 3, column 'pendulum_motor': -1e+13 is beyond"),
+], ids=["repeated-time", "after-the-end", "many-after-the-end", "header-only", "over-long-field",
+        "huge-value", "huge-negative"])
+def test_input_csv_rows_and_values_are_refused_with_their_row(cli, tmp_path, text, named):
+    f = tmp_path / "input.csv"
+    f.write_text(text)
+    line = refused(cli(*RUN, "--input", f), 2, f, named)
+    assert len(line) < 400                         # an over-long field is not echoed whole
+
+
+def test_input_csv_with_a_byte_order_mark_is_read(cli, tmp_path):
+    """Excel's "CSV UTF-8" starts with a BOM: accepted (stopped here by an unknown scenario)."""
+    from crossval.core.inputs import UserInput
+    f = tmp_path / "input.csv"
+    f.write_bytes("\ufefftime,pendulum_motor\n0,0.1\n0.001,0.2\n".encode("utf-8"))
+    assert UserInput.read(f, {}).columns == ("pendulum_motor",)
+    refused(cli("run", "shell_pendulum", "--scenario", "nope", "--input", f), 2, "no scenario 'nope'")
+
+
+def test_input_value_that_overflows_the_twin_is_named_by_row_and_column(cli, tmp_path):
+    """1e8 N m is under the refused magnitude but makes the twin's acceleration overflow: the
+    error names the CSV's row and column, not the MJCF file."""
+    f = tmp_path / "input.csv"
+    f.write_text("time,pendulum_motor\n0,0\n0.5,1e8\n1,0\n")
+    r = cli(*RUN, "--input", f, "--jobs", "1")
+    assert r.code == 2, r.err
+    line = message(r.err)
+    assert line.startswith(f"crossval: error: {f}: row 3, column 'pendulum_motor': the twin became "
+                           "unstable"), line
+    assert "mjWARN_BAD" in line
+
+
+def test_input_that_is_a_fifo_is_refused_without_reading_it(cli, tmp_path):
+    f = tmp_path / "input.csv"
+    os.mkfifo(f)
+    refused(cli(*RUN, "--input", f), 2, f, "is not a regular file")
+
+
 # ------------------------------------------- one diagnosis for every system: contact time constant
 def _pair_timeconst(spec):
     spec.pair("shell_floor").solref = [1.5 * spec.option.timestep, 1.0]

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from .contract import Checks, Comparison, Scenario, Side, System
-from .errors import UsageError
+from .errors import SimulationError, UsageError
 from . import scheduler
 from .records import CaseRecord, judge
 from .trajectory import Trajectory
@@ -97,7 +97,33 @@ def _jobs(index: int, tasks: list[tuple[str, Side]], rank: int = 0) -> list[sche
 
 
 def _call_side(side: Side, **needed):
-    return side.run(**needed)
+    """Run a side with MuJoCo's own warning print caught: a warning is one line of the error.
+
+    A twin checks MuJoCo's warning counters (:func:`crossval.core.mjcf.check_data`) and
+    names the warning in its error; the multi-line text MuJoCo would print is not shown.
+    A side that returns although MuJoCo warned is an error too.
+    """
+    import mujoco
+
+    from .modelfile import one_line
+    warned: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(warned.append)
+    try:
+        result = side.run(**needed)
+    finally:
+        mujoco.set_mju_user_warning(previous)
+    if warned:
+        raise SimulationError(None, f"{side.label}: MuJoCo warned: {one_line(warned[0])}")
+    return result
+
+
+def _blamed(run, blame, **needed):
+    """``run``, a twin under a user's input: its instability is reported as the input's."""
+    try:
+        return run(**needed)
+    except SimulationError as exc:
+        raise blame(exc) from None
 
 
 def judge_all(system: System, scenario: str, comparisons: list[Comparison],
@@ -144,6 +170,10 @@ def plan(system: System, mjcfs: Sequence[str | Path] | None = None,
     if law is not None:
         chosen = [law(sc) for sc in chosen]
     sides = {sc.name: system.sides(params, paths, sc, quick) for sc in chosen}
+    blame = getattr(law, "blame", None)          # a user's input file: its values are at fault
+    if blame is not None:
+        sides = {name: [replace(s, run=partial(_blamed, s.run, blame)) if s.kind == "mujoco" else s
+                        for s in group] for name, group in sides.items()}
     study_sides = system.studies(params, paths) if studies else []
     return Plan(system, paths, params, chosen, sides, study_sides, quick, checks)
 
