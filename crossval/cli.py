@@ -96,19 +96,39 @@ def _load_system_files(argv: list[str]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line; returns the exit status (see the module docstring).
+
+    SIGINT, SIGTERM and SIGHUP are recorded by :mod:`crossval.core.interrupts` while it
+    runs: an interrupt that something swallowed still ends the run with 128 + its number.
+    """
+    from .core import interrupts
+
     argv = list(sys.argv[1:] if argv is None else argv)
+    mark = interrupts.begin()
+    saved = interrupts.install()
+    try:
+        status = _main(argv)
+        signum = interrupts.pending()
+    finally:
+        interrupts.restore(saved)
+        interrupts.end(mark)
+    if signum is not None and status != 128 + signum:    # an interrupt something swallowed
+        print("crossval: interrupted (outputs are committed whole before an interrupt, or not at "
+              "all)", file=sys.stderr)
+        return 128 + signum
+    return status
+
+
+def _main(argv: list[str]) -> int:
+    progress = _Progress(True)
     try:
         argv = _load_system_files(argv)
-    except CrossvalError as exc:
-        print(f"crossval: error: {exc}", file=sys.stderr)
-        return 2
-    args = build_parser().parse_args(argv)
-    progress = _Progress(getattr(args, "quiet", True))
-    if getattr(args, "allow_outside_files", False):
-        import os
-        from .core.mjcf import ALLOW_OUTSIDE
-        os.environ[ALLOW_OUTSIDE] = "1"
-    try:
+        args = build_parser().parse_args(argv)
+        progress = _Progress(getattr(args, "quiet", True))
+        if getattr(args, "allow_outside_files", False):
+            import os
+            from .core.mjcf import ALLOW_OUTSIDE
+            os.environ[ALLOW_OUTSIDE] = "1"
         if args.command == "report":
             return _report(args, progress)
         if args.command == "sweep":

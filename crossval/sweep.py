@@ -300,11 +300,29 @@ def _execute(tasks, jobs, client, progress):
 
     from .core import scheduler
     count = iter(range(1, len(tasks) + 1))
-    done = scheduler.raise_failed(scheduler.execute(
+    done = scheduler.execute(
         [scheduler.Job(i, partial(_run_variant, t)) for i, t in enumerate(tasks)], jobs,
         (lambda key, value, s: progress(f"variant {next(count)}/{len(tasks)}")) if progress else None,
-        after_fork=_import_plots))
+        after_fork=_import_plots)
+    for i, value in done.items():            # a variant whose worker died: a row that says so
+        if isinstance(value, scheduler.Failed) and isinstance(value.error, CrossvalError):
+            done[i] = _failed_row(tasks[i], value.error)
+    scheduler.raise_failed(done)
     return [done[i] for i in range(len(tasks))]
+
+
+def _failed_row(task, exc: CrossvalError) -> tuple[dict, dict]:
+    """The row of a variant that did not return (its worker died): the error says how.
+
+    Its variant file, which the worker may have been writing, is removed: nothing half
+    written is committed. Its wall time is unknown (None).
+    """
+    folder, index = Path(task[4]), task[5]
+    name = f"variant_{index:04d}.xml"
+    (folder / name).unlink(missing_ok=True)
+    return {"variant": f"variants/{name}", "status": "error",
+            "error": f"{label(task[2], task[3])}: {exc.message}", "passed": False,
+            "wall_s": None}, {}
 
 
 def _import_plots() -> None:

@@ -627,3 +627,190 @@ def test_sigint_leaves_the_previous_complete_report_and_no_staging(reports):
 def test_sigterm_into_a_new_folder_leaves_nothing(reports):
     assert reports.sigterm.code == 128 + signal.SIGTERM, reports.sigterm.err
     assert not (reports.root / "fresh").exists() and reports.left_sigterm == []
+
+
+# ------------------------------------------------------- processes: orphans, locks, dead workers
+def _children(pid: int) -> list[int]:
+    """The child processes of ``pid`` (Linux: /proc/PID/task/*/children)."""
+    out = []
+    for task in os.listdir(f"/proc/{pid}/task"):
+        with contextlib.suppress(FileNotFoundError):
+            out += [int(c) for c in Path(f"/proc/{pid}/task/{task}/children").read_text().split()]
+    return out
+
+
+def _running(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux's /proc")
+def test_kill_9_of_a_parallel_sweep_leaves_no_worker_and_no_held_lock(tmp_path):
+    """Its workers die with it (a parent-death signal), so the next run takes the folder."""
+    out = tmp_path / "sweep"
+    child = _start(["sweep", "shell_pendulum", "--set", "pendulum.mass=1.5:2:2", "--jobs", "2",
+                    "--out", out], tmp_path)
+    t0 = time.perf_counter()
+    while len(workers := _children(child.pid)) < 2:
+        assert child.poll() is None, child.communicate()
+        assert time.perf_counter() - t0 < 60, "no workers after 60 s"
+        time.sleep(0.05)
+    os.kill(child.pid, signal.SIGKILL)
+    child.communicate(timeout=30)
+    deadline = time.perf_counter() + 10
+    while any(_running(w) for w in workers) and time.perf_counter() < deadline:
+        time.sleep(0.05)
+    alive = [w for w in workers if _running(w)]
+    for w in alive:
+        os.kill(w, signal.SIGKILL)
+    assert alive == [], "workers outlived their killed parent"
+    with OutputFolder(out, tool="crossval sweep") as folder:      # the lock is free
+        folder.path("sweep.json").write_text("{}")
+        folder.commit()
+    assert leftovers(tmp_path) == []                               # the dead run's staging too
+
+
+def _hold_lock(lock: Path, names: int) -> subprocess.Popen:
+    """Another process holding ``lock`` with flock, the file naming process ``names``."""
+    code = ("import fcntl, os, sys, time\n"
+            "fd = os.open(sys.argv[1], os.O_RDWR | os.O_CREAT, 0o666)\n"
+            "fcntl.flock(fd, fcntl.LOCK_EX)\n"
+            "os.write(fd, (sys.argv[2] + ' crossval sweep\\n').encode())\n"
+            "print('held', flush=True)\n"
+            "time.sleep(120)\n")
+    holder = subprocess.Popen([sys.executable, "-c", code, str(lock), str(names)],
+                              stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline() == "held\n"
+    return holder
+
+
+@pytest.mark.parametrize("owner", ["gone", "alive"])
+def test_a_lock_whose_owner_is_gone_is_taken_over(cli, tmp_path, owner):
+    """The lock names the process that took it; held by others (orphans of a killed run)
+    after that process is gone, it is stale and taken over. A live owner is refused, named."""
+    out = tmp_path / "sweep"
+    gone = subprocess.Popen(["true"])             # a process id that names no process now
+    gone.wait()
+    holder = _hold_lock(tmp_path / ".sweep.crossval.lock", gone.pid if owner == "gone" else os.getpid())
+    try:
+        if owner == "gone":
+            with OutputFolder(out, tool="crossval sweep") as folder:
+                folder.path("sweep.json").write_text("{}")
+                folder.commit()
+            assert (out / "sweep.json").read_text() == "{}" and leftovers(tmp_path) == []
+        else:
+            refused(cli(*SWEEP, "--out", out), 2, "another crossval run is writing this folder",
+                    f"held by process {os.getpid()}")
+            assert not out.exists()
+    finally:
+        holder.kill()
+        holder.communicate()
+
+
+def test_a_worker_killed_mid_sweep_leaves_the_other_variants_and_a_row_that_says_so(tmp_path,
+                                                                                   monkeypatch):
+    """The second of three variants kills its own worker (as the out-of-memory killer would):
+    it is run again alone, dies again, and gets an error row naming the signal; the others
+    complete and are written; exit 2."""
+    real = crossval.sweep._run_variant
+
+    def dies_on_the_second(task):
+        if task[5] == 1:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return real(task)
+
+    monkeypatch.setattr(crossval.sweep, "_run_variant", dies_on_the_second)
+    out = tmp_path / "sweep"
+    r = call(["sweep", "shell_pendulum", "--set", "pendulum.mass=1.5:2.5:3", "--jobs", "2",
+              "--quiet", "--out", out])
+    assert r.code == 2, r.err
+    rows = json.loads((out / "sweep.json").read_text())["rows"]
+    assert [row["status"] for row in rows] == ["ok", "error", "ok"]
+    assert "pendulum.mass=2: the worker process running it was killed by SIGKILL" in rows[1]["error"]
+    assert sorted(p.name for p in (out / "variants").iterdir()) == ["variant_0000.xml",
+                                                                   "variant_0002.xml"]
+    assert "ERROR variants/variant_0001.xml" in r.err
+
+
+@pytest.mark.parametrize("length", [238, 255])
+def test_an_output_folder_with_a_long_legal_name_is_written(tmp_path, length):
+    """Its lock and staging names beside it would pass the 255-byte limit: they are shortened."""
+    out = tmp_path / ("r" * length)
+    for text in ("first", "second"):             # a new folder, then over the old one
+        with OutputFolder(out, tool="crossval report") as folder:
+            folder.path("summary.json").write_text(text)
+            folder.commit()
+    assert (out / "summary.json").read_text() == "second" and leftovers(tmp_path) == []
+
+
+# ------------------------------------------------------------------- --systems files and names
+USER_SYSTEM = """\
+from crossval.core.contract import System
+from crossval.systems import register
+
+
+class Mine(System):
+    name = {name!r}
+    title = citation = "a user's robot"
+    models = ()
+    required_names = {{}}
+
+    def load(self, mjcf):
+        return None
+
+    def scenarios(self, params, quick=False):
+        return {{}}
+
+    def sides(self, params, mjcfs, scenario, quick=False):
+        return []
+
+    def comparisons(self, params, scenario, runs):
+        return []
+
+
+SYSTEM = register(Mine())
+"""
+
+
+@pytest.fixture
+def registry(monkeypatch):
+    """The registry as it is, restored afterwards (a test's user systems do not stay)."""
+    import crossval.systems as systems
+    monkeypatch.setattr(systems, "_REGISTERED", dict(systems._REGISTERED))
+    yield systems
+    for name in ("first_robot", "second_robot", "my_robot_system", "once_robot"):
+        sys.modules.pop(name, None)
+
+
+@pytest.mark.parametrize("name,named", [("shell_pendulum", "is already a bundled system's"),
+                                        ("my_robot", "is already another registered system's")],
+                         ids=["bundled-name", "two-files-one-name"])
+def test_a_user_system_cannot_take_a_name_that_is_taken(cli, tmp_path, registry, name, named):
+    first, second = tmp_path / "first_robot.py", tmp_path / "second_robot.py"
+    first.write_text(USER_SYSTEM.format(name="my_robot"))
+    second.write_text(USER_SYSTEM.format(name=name))
+    line = refused(cli("--systems", first, "--systems", second, "models"), 2,
+                   f"--systems {second}", f"system name {name!r} {named}; give yours another name")
+    assert "line 25" in line or "SYSTEM = register" not in line
+    assert registry.get_system("shell_pendulum").title != "a user's robot"
+
+
+@pytest.mark.parametrize("text,named", [
+    ("import math\nraise RuntimeError('no model here')\n", "line 2: RuntimeError: no model here"),
+    ("def broken(:\n    pass\n", "line 1: SyntaxError"),
+    ("import no_such_module_here\n", "line 1: ModuleNotFoundError"),
+], ids=["raises", "syntax-error", "import-error"])
+def test_a_systems_file_that_raises_or_does_not_parse_is_exit_2(cli, tmp_path, registry, text, named):
+    f = tmp_path / "my_robot_system.py"
+    f.write_text(text)
+    refused(cli("--systems", f, "models"), 2, f"--systems {f}: {named}")
+    assert "my_robot_system" not in sys.modules
+
+
+def test_the_same_systems_file_twice_is_read_once(cli, tmp_path, registry):
+    f = tmp_path / "once_robot.py"
+    f.write_text(USER_SYSTEM.format(name="once_robot"))
+    r = cli("--systems", f, "--systems", f, "models")
+    assert r.code == 0, r.err

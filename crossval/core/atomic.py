@@ -17,10 +17,13 @@ import tempfile
 import threading
 from pathlib import Path
 
+from . import interrupts
 from .errors import UsageError
+from .interrupts import SIGNALS
 
-SIGNALS = tuple(s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None))
-                if s is not None)
+#: file descriptors a forked worker closes first (:mod:`crossval.core.scheduler`): an output
+#: folder's lock, which a worker must not hold (it would outlive a killed run otherwise)
+WORKER_CLOSES: set[int] = set()
 
 
 def _umask() -> int:
@@ -144,6 +147,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     p = check_writable_file(path)
     mode = (os.stat(p).st_mode & 0o777) if p.exists() else (0o666 & ~_umask())
     with _signals_deferred():
+        interrupts.raise_pending()              # an interrupt that something swallowed
         replace_atomically(p, data, mode)
     return p
 

@@ -9,6 +9,7 @@ exception                   exit  meaning
 :class:`UsageError`         2     bad command-line input (option, output folder)
 :class:`ModelError`         2     an unusable MJCF (syntax, missing name, NaN...)
 :class:`SimulationError`    2     a simulation went wrong (NaN, MuJoCo warning)
+:class:`WorkerDied`         2     the process running a job died (out of memory, kill -9)
 :class:`OutsideAnalyticModel` 3   a valid MJCF (or run) the analytic model cannot represent
 ==========================  ====  =============================================
 """
@@ -61,3 +62,27 @@ class OutsideAnalyticModel(ModelError):
 
 class SimulationError(_PathError):
     """A simulation went wrong: NaN, MuJoCo warning, instability, solver failure."""
+
+
+class WorkerDied(SimulationError):
+    """The worker process running a job died (the out-of-memory killer, a crash, kill -9).
+
+    ``exitcode`` is the process's (negative: the signal that ended it).
+    """
+
+    def __init__(self, exitcode: int | None):
+        self.exitcode = exitcode
+        if exitcode is not None and exitcode < 0:
+            import signal
+            try:
+                name = signal.Signals(-exitcode).name
+            except ValueError:
+                name = f"signal {-exitcode}"
+            how = f"was killed by {name}" + (" (the out-of-memory killer sends it)"
+                                              if name == "SIGKILL" else "")
+        else:
+            how = f"ended with exit status {exitcode}"
+        super().__init__(None, f"the worker process running it {how}")
+
+    def __reduce__(self):
+        return (type(self), (self.exitcode,))

@@ -23,13 +23,19 @@ Guarantees, and how they are kept:
   through one. (Resolving the link once was the alternative; refusing is
   simpler to explain and cannot surprise.)
 * **One run at a time**: an exclusive ``fcntl.flock`` on ``.NAME.crossval.lock``
-  beside the folder; a second run into the same folder fails at once.
+  beside the folder; a second run into the same folder fails at once. The lock
+  file names the process that took it: a lock still held although that process
+  is gone (orphaned workers of a killed run hold it) is stale and taken over.
+  Forked workers close the lock at once (:data:`crossval.core.atomic.WORKER_CLOSES`)
+  and die with their parent (:func:`crossval.core.scheduler.die_with_parent`).
 * **Staged, then committed**: the caller writes into a hidden sibling
   ``.NAME.staging-*`` (same file system, mode ``0o777 & ~umask``, not
   mkdtemp's 0700). On an exception, ``KeyboardInterrupt``, SIGTERM or SIGHUP
-  (handlers that raise are installed while the folder is open and restored
-  on exit) the staging folder is removed and the target is exactly as it
-  was: the previous complete result, or nothing.
+  (handlers that record the signal and raise are installed while the folder is
+  open and restored on exit, :mod:`crossval.core.interrupts`) the staging folder
+  is removed and the target is exactly as it was: the previous complete result,
+  or nothing. A signal whose exception something swallowed (a fork hook prints
+  it as "Exception ignored") is still recorded: the commit raises it again.
 * **Commit.** A folder that does not exist yet appears by one ``rename`` of
   the staging folder: atomic as a whole. Into an existing folder every file
   moves by ``os.replace`` (atomic per file): first a manifest listing the old
@@ -62,30 +68,25 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import fcntl
 import json
 import os
 import re
 import shutil
-import signal
 import tempfile
-import threading
 from pathlib import Path, PurePosixPath
 
-from .atomic import SIGNALS, _signals_deferred, _umask, replace_atomically
+from . import interrupts
+from .atomic import WORKER_CLOSES, _signals_deferred, _umask, replace_atomically
 from .atomic import atomic_write_bytes, atomic_write_text, check_writable_file  # noqa: F401
 from .errors import UsageError
 from .folder_contents import (MANIFEST, ancestors, foreign_entries, read_manifest, real_dirs,
                               relative, scan)
+from .siblings import LockHeld, stem, take_lock
 
 _STAGING_MARK = ".crossval-staging"
 _FORMAT = 1
 _LISTED = 3          # foreign entries named in a refusal message
 _MKDTEMP_SUFFIX = re.compile(r"[a-z0-9_]{8}")   # what tempfile.mkdtemp appends
-
-
-def _raise_exit(signum, frame):
-    raise SystemExit(128 + signum)
 
 
 def _write_json(path: Path, doc: dict) -> None:
@@ -122,12 +123,14 @@ class OutputFolder:
     def __init__(self, path: str | os.PathLike, tool: str = "crossval report", force: bool = False):
         self.given = os.fspath(path)
         self.target = Path(os.path.abspath(self.given))
+        self._stem = stem(self.target.name)       # for the names beside it: short enough
         self.tool = tool
         self.force = force
         self.staging: Path | None = None
         self._lock_fd: int | None = None
         self._lock_path: Path | None = None
         self._handlers: dict = {}
+        self._watch: int | None = None
         self._created_parents: list[Path] = []
         self._committed = False
 
@@ -175,31 +178,20 @@ class OutputFolder:
             self._created_parents.append(d)
 
     def _lock(self) -> None:
-        self._lock_path = self.target.parent / f".{self.target.name}.crossval.lock"
-        for _ in range(10):
-            try:
-                fd = os.open(self._lock_path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC,
-                             0o666)
-            except OSError as exc:
-                self._fail(f"cannot write into its parent folder {self.target.parent} "
-                           f"({exc.strerror})")
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                os.close(fd)
-                self._fail(f"another crossval run is writing this folder (lock {self._lock_path} "
-                           "is held); wait for it to finish or choose another folder")
-            try:
-                same = os.path.samestat(os.fstat(fd), os.stat(self._lock_path, follow_symlinks=False))
-            except FileNotFoundError:
-                same = False
-            if same:                      # not a lock file its previous holder just unlinked
-                self._lock_fd = fd
-                os.ftruncate(fd, 0)
-                os.write(fd, f"{os.getpid()} {self.tool}\n".encode())
-                return
-            os.close(fd)
-        self._fail(f"could not take the lock {self._lock_path}")
+        self._lock_path = self.target.parent / f".{self._stem}.crossval.lock"
+        try:
+            fd = take_lock(self._lock_path, self.tool)
+        except LockHeld as exc:
+            who = f" by process {exc.owner}" if exc.owner is not None else ""
+            self._fail(f"another crossval run is writing this folder (lock {self._lock_path} "
+                       f"is held{who}); wait for it to finish or choose another folder")
+        except OSError as exc:
+            self._fail(f"cannot write into its parent folder {self.target.parent} "
+                       f"({exc.strerror})")
+        if fd is None:
+            self._fail(f"could not take the lock {self._lock_path}")
+        self._lock_fd = fd
+        WORKER_CLOSES.add(fd)
 
     def _check_contents(self) -> None:
         t = self.target
@@ -222,7 +214,7 @@ class OutputFolder:
 
     def _remove_dead_staging(self) -> None:
         """Staging folders of killed runs (marked, and ours: we hold the lock)."""
-        prefix = f".{self.target.name}.staging-"
+        prefix = f".{self._stem}.staging-"
         for e in os.scandir(self.target.parent):
             if (e.name.startswith(prefix) and _MKDTEMP_SUFFIX.fullmatch(e.name[len(prefix):])
                     and e.is_dir(follow_symlinks=False)
@@ -231,18 +223,15 @@ class OutputFolder:
 
     def _stage(self) -> None:
         self.staging = Path(tempfile.mkdtemp(dir=self.target.parent,
-                                             prefix=f".{self.target.name}.staging-"))
+                                             prefix=f".{self._stem}.staging-"))
         os.chmod(self.staging, 0o777 & ~_umask())
         (self.staging / _STAGING_MARK).write_text(f"{os.getpid()}\n")
 
     def _install_handlers(self) -> None:
-        if threading.current_thread() is not threading.main_thread():
-            return
-        for s in SIGNALS[1:]:                    # SIGINT already raises KeyboardInterrupt
-            old = signal.getsignal(s)
-            if old == signal.SIG_DFL:             # an ignored signal (nohup) stays ignored
-                self._handlers[s] = old
-                signal.signal(s, _raise_exit)
+        # handlers that record the signal before raising (an ignored signal stays ignored):
+        # an interrupt swallowed somewhere (a fork hook) still stops the commit
+        self._watch = interrupts.begin()
+        self._handlers = interrupts.install()
 
     # -- writing ----------------------------------------------------------------------------
     def path(self, name: str | os.PathLike) -> Path:
@@ -267,6 +256,7 @@ class OutputFolder:
         if self.staging is None or self._committed:
             raise RuntimeError("OutputFolder.commit() twice or outside the with-block")
         with _signals_deferred():
+            interrupts.raise_pending()          # an interrupt that something swallowed
             new = self._staged()
             (self.staging / _STAGING_MARK).unlink()
             for rel in new:
@@ -324,7 +314,7 @@ class OutputFolder:
         shutil.rmtree(self.staging, ignore_errors=True)
 
     def _keep_unsaved(self, why: str):
-        keep = Path(tempfile.mkdtemp(dir=self.target.parent, prefix=f"{self.target.name}.unsaved-"))
+        keep = Path(tempfile.mkdtemp(dir=self.target.parent, prefix=f"{self._stem}.unsaved-"))
         os.rename(self.staging, keep)
         self.staging = None
         self._fail(f"not updated: {why}; this run's results are in {keep}")
@@ -344,9 +334,11 @@ class OutputFolder:
             with _signals_deferred():         # a signal now acts after the cleanup
                 self._cleanup()
         finally:
-            for s, old in self._handlers.items():
-                signal.signal(s, old)
+            interrupts.restore(self._handlers)
             self._handlers = {}
+            if self._watch is not None:
+                interrupts.end(self._watch)
+                self._watch = None
 
     def _cleanup(self) -> None:
         if self.staging is not None:
@@ -355,6 +347,7 @@ class OutputFolder:
         if self._lock_fd is not None:
             with contextlib.suppress(OSError):
                 os.unlink(self._lock_path)        # while still holding it: see _lock
+            WORKER_CLOSES.discard(self._lock_fd)
             os.close(self._lock_fd)
             self._lock_fd = None
         if not self._committed:                   # parents this run made, if still empty

@@ -18,11 +18,19 @@ run while the others are still simulating.
 """
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
+import os
+import signal
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, Callable, Hashable
+
+from .atomic import WORKER_CLOSES, _signals_deferred
+from .errors import WorkerDied
+from .interrupts import SIGNALS
 
 #: in a worker: the job list of the pool that forked it (set by :func:`_install`)
 _JOBS: list["Job"] = []
@@ -50,10 +58,55 @@ class Failed:
     error: BaseException
 
 
-def _install(table: list["Job"]) -> None:
-    """A worker's initializer: the job list its pool runs (inherited through fork, not pickled)."""
+def _install(table: list["Job"], parent: int, close: tuple[int, ...]) -> None:
+    """A worker's initializer: the job list its pool runs (inherited through fork, not pickled).
+
+    The worker ignores SIGINT, SIGTERM and SIGHUP (its parent decides, and stops it: a
+    Ctrl-C prints no worker traceback), closes the descriptors listed in ``close`` (a
+    folder's lock, which it must not hold), and dies with its parent
+    (:func:`die_with_parent`).
+    """
     global _JOBS
     _JOBS = table
+    for s in SIGNALS:
+        signal.signal(s, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, SIGNALS)
+    for fd in close:
+        with contextlib.suppress(OSError):
+            os.close(fd)
+    die_with_parent(parent)
+
+
+_PR_SET_PDEATHSIG = 1          # <linux/prctl.h>
+
+
+def die_with_parent(parent: int) -> None:
+    """End this forked process when its parent ends, however it ends (``kill -9`` included).
+
+    Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)``, the kernel's own parent-death signal
+    (sent when the thread that forked ends: pools are made and used on one thread).
+    Elsewhere, or if prctl fails: a daemon thread that checks the parent every 0.2 s.
+    A parent gone before the request took effect ends the process at once.
+    """
+    import sys
+    armed = False
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            libc = ctypes.CDLL(None, use_errno=True)
+            armed = libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+        except (OSError, AttributeError):
+            armed = False
+    if not armed:
+        import threading
+
+        def watch():
+            while os.getppid() == parent:
+                time.sleep(0.2)
+            os._exit(1)
+        threading.Thread(target=watch, name="crossval-parent-watch", daemon=True).start()
+    if os.getppid() != parent:
+        os._exit(1)
 
 
 def _work(index: int, needed: dict, table: list | None = None) -> tuple[Any, float]:
@@ -144,22 +197,103 @@ def execute(jobs_list: list[Job], jobs: int = 1,
 
 
 def _pool_loop(jobs_list, workers, pending, ready, finish, after_fork) -> None:
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork"),
-                             initializer=_install, initargs=(jobs_list,)) as pool:
-        running = {}
+    """Run the pending jobs on pools of ``workers`` forked processes.
+
+    A worker that dies (the out-of-memory killer, a segfault, ``kill -9``) breaks its
+    pool: the jobs that were in it are then run again one at a time, each on a pool of
+    its own, so that the one that kills its worker gets a :class:`Failed` of
+    :class:`~crossval.core.errors.WorkerDied` saying how, and the others their results;
+    then a new pool goes on with the rest. An exception here (an interrupt) kills the
+    workers at once, instead of waiting for their jobs.
+    """
+    while pending:
+        suspects = _one_pool(jobs_list, workers, pending, ready, finish, after_fork)
+        after_fork = None
+        for i, needed in suspects:
+            finish(i, *_alone(jobs_list, i, needed))
+
+
+def _new_pool(jobs_list, workers: int) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork"),
+                               initializer=_install,
+                               initargs=(jobs_list, os.getpid(), tuple(WORKER_CLOSES)))
+
+
+def _submit(pool, forked: bool, i: int, needed: dict):
+    if forked:
+        return pool.submit(_work, i, needed)
+    with _signals_deferred():          # the first submission forks: a signal acts after it
+        return pool.submit(_work, i, needed)
+
+
+def _kill(pool: ProcessPoolExecutor) -> None:
+    """Stop a pool now: its workers killed, its queue dropped."""
+    processes = getattr(pool, "_processes", None) or {}
+    for p in list(processes.values()):
+        with contextlib.suppress(Exception):
+            p.kill()
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _one_pool(jobs_list, workers, pending, ready, finish, after_fork) -> list:
+    """Run jobs on one pool until none is left or a worker dies; return the jobs it held then."""
+    pool = _new_pool(jobs_list, workers)
+    running: dict = {}
+    forked = False
+    try:
         while pending or running:
             before = len(pending)
             # one job queued beyond the busy workers, no more: a job made ready by a finished
             # one then starts in its (rank, cost) place, not behind everything submitted
-            for i, needed in ready(workers + 1 - len(running)):
-                running[pool.submit(_work, i, needed)] = i
-            if after_fork:                      # the first submission forked every worker
-                after_fork()
-                after_fork = None
+            for k, (i, needed) in enumerate(batch := ready(workers + 1 - len(running))):
+                try:
+                    running[_submit(pool, forked, i, needed)] = (i, needed)
+                except BrokenProcessPool:       # a worker died since the last wait
+                    _kill(pool)
+                    return batch[k:] + list(running.values())
+                forked = True
+                if after_fork:                  # the first submission forked every worker
+                    after_fork()
+                    after_fork = None
             if not running:
                 if len(pending) == before:
                     raise ValueError("circular needs among jobs")
                 continue
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            broken = []
             for f in finished:
-                finish(running.pop(f), *f.result())
+                i, needed = running.pop(f)
+                try:
+                    value = f.result()
+                except BrokenProcessPool:
+                    broken.append((i, needed))
+                    continue
+                finish(i, *value)
+            if broken:
+                _kill(pool)
+                return broken + list(running.values())
+    except BaseException:
+        _kill(pool)
+        raise
+    pool.shutdown(wait=True)
+    return []
+
+
+def _alone(jobs_list, i: int, needed: dict) -> tuple[Any, float]:
+    """Job ``i`` on a pool of its own: its result, or a WorkerDied if it kills its worker."""
+    pool = _new_pool(jobs_list, 1)
+    try:
+        future = _submit(pool, False, i, needed)
+        procs = list(pool._processes.values())
+        try:
+            value = future.result()
+        except BrokenProcessPool:
+            for p in procs:
+                p.join(5)
+            code = next((p.exitcode for p in procs if p.exitcode), None)
+            value = (Failed(WorkerDied(code)), 0.0)
+    except BaseException:
+        _kill(pool)
+        raise
+    pool.shutdown(wait=True)
+    return value

@@ -22,10 +22,24 @@ _REGISTERED: dict[str, System] = {}
 
 
 def register(system: System) -> System:
-    """Add a system (a user's robot) to the registry; returns it."""
+    """Add a system (a user's robot) to the registry; returns it.
+
+    Names are unique: a name that is a bundled system's, an installed entry point's or
+    another registered system's is refused (UsageError), so that no run can print one
+    system's results under another's name. Registering the same object again is a no-op.
+    """
     if not isinstance(system, System):
         raise TypeError(f"{system!r} is not a crossval System")
-    _REGISTERED[system.name] = system
+    name = system.name
+    taken = _REGISTERED.get(name)
+    if taken is system:
+        return system
+    what = ("a bundled system's" if name in _BUILTIN else
+            "another registered system's" if taken is not None else
+            "an installed system's (entry point)" if name in _entry_points() else None)
+    if what is not None:
+        raise UsageError(f"system name {name!r} is already {what}; give yours another name")
+    _REGISTERED[name] = system
     return system
 
 
@@ -33,21 +47,52 @@ def load_file(path) -> None:
     """Import a user's Python file that registers systems (``crossval --systems FILE.py``).
 
     Its folder is put on ``sys.path`` first, so that the file can import its
-    neighbours (the user's model module).
+    neighbours (the user's model module). A file already imported (by the same path) is
+    not run again. Anything the file raises, a syntax error included, is a UsageError
+    naming the file and the line (exit status 2), not a traceback.
     """
     import importlib.util
+    import os
+    import stat
     import sys
+    import traceback
     from pathlib import Path
 
+    from crossval.core.errors import CrossvalError
+
     path = Path(path).resolve()
-    if not path.is_file():
-        raise UsageError(f"--systems {path}: " + ("is a directory" if path.is_dir() else "file not found"))
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        mode = None
+    if mode is None or not stat.S_ISREG(mode):
+        what = ("file not found" if mode is None else "is a directory" if stat.S_ISDIR(mode)
+                else "is not a regular file")
+        raise UsageError(f"--systems {path}: {what}")
+    known = sys.modules.get(path.stem)
+    if known is not None and getattr(known, "__file__", None) and Path(known.__file__).resolve() == path:
+        return
     if str(path.parent) not in sys.path:
         sys.path.insert(0, str(path.parent))
     spec = importlib.util.spec_from_file_location(path.stem, path)
     module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault(path.stem, module)
-    spec.loader.exec_module(module)
+    mine = sys.modules.setdefault(path.stem, module) is module
+    try:
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:
+            if mine:
+                sys.modules.pop(path.stem, None)
+            raise
+    except CrossvalError as exc:
+        raise UsageError(f"--systems {path}: {exc}") from None
+    except SyntaxError as exc:
+        raise UsageError(f"--systems {path}: line {exc.lineno}: {type(exc).__name__}: "
+                         f"{exc.msg}") from None
+    except Exception as exc:                     # noqa: BLE001 - the user's file, named
+        frames = [f for f in traceback.extract_tb(exc.__traceback__) if Path(f.filename) == path]
+        where = f"line {frames[-1].lineno}: " if frames else ""
+        raise UsageError(f"--systems {path}: {where}{type(exc).__name__}: {exc}") from None
 
 
 def _entry_points() -> dict[str, str]:
@@ -68,7 +113,11 @@ def get_system(name: str) -> System:
     eps = _entry_points()
     if name in eps:
         module, _, attr = eps[name].partition(":")
-        return register(getattr(importlib.import_module(module), attr or "SYSTEM"))
+        system = getattr(importlib.import_module(module), attr or "SYSTEM")
+        if not isinstance(system, System):
+            raise TypeError(f"entry point {name!r}: {system!r} is not a crossval System")
+        _REGISTERED[name] = system
+        return system
     raise UsageError(f"unknown system {name!r}; known: {', '.join(names())}")
 
 

@@ -1,0 +1,106 @@
+"""Interrupts that cannot be lost: each SIGINT, SIGTERM and SIGHUP is recorded before it raises.
+
+Python runs a signal's handler in the main thread between two bytecodes, wherever
+that is. Inside a fork hook (``os.register_at_fork``: logging's, random's, a
+library's), a ``__del__`` or a weakref callback, the exception the handler raises
+is printed as "Exception ignored" and the run goes on as if nothing had happened.
+The handler installed here first records the signal, then raises
+(``KeyboardInterrupt`` for SIGINT, ``SystemExit(128 + n)`` for the others).
+Whatever swallows the exception, the record stays:
+
+* :func:`raise_pending` raises it again; :class:`crossval.core.outputs.OutputFolder`
+  and :func:`crossval.core.atomic.atomic_write_bytes` call it just before they
+  commit, so an interrupted run leaves the previous result or nothing;
+* the command line ends with ``128 + n`` (130 for Ctrl-C) when a signal is recorded.
+
+Only signals received while a watch is open count (:func:`begin`, :func:`end`): the
+command line watches for its whole run, an output folder from opening to closing.
+
+A signal that is ignored when :func:`install` runs (``nohup``) stays ignored.
+"""
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+
+SIGNALS = tuple(s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None))
+                if s is not None)
+
+#: every signal :func:`handler` received, in order (a process-wide record)
+_PENDING: list[int] = []
+#: the marks of the open watches (:func:`begin`)
+_WATCHES: list[int] = []
+
+
+def handler(signum, frame) -> None:
+    """Record ``signum``, then raise what it means (see the module docstring)."""
+    _PENDING.append(signum)
+    raise_signal_exception(signum)
+
+
+def raise_signal_exception(signum: int) -> None:
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    raise SystemExit(128 + signum)
+
+
+def replaceable(current) -> bool:
+    """Whether a handler is Python's default (or none): one :func:`install` may replace."""
+    return current in (signal.SIG_DFL, signal.default_int_handler)
+
+
+def install() -> dict:
+    """Put :func:`handler` on every signal of :data:`SIGNALS` still at its default.
+
+    Returns the replaced handlers (``{signal: old}``), for :func:`restore`. Only from the
+    main thread (elsewhere nothing is installed).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    old = {}
+    for s in SIGNALS:
+        current = signal.getsignal(s)
+        if replaceable(current):
+            old[s] = current
+            signal.signal(s, handler)
+    return old
+
+
+def restore(old: dict) -> None:
+    for s, h in old.items():
+        signal.signal(s, h)
+
+
+def begin() -> int:
+    """Open a watch: :func:`pending` counts the signals from now on until :func:`end`.
+
+    Returns the watch's mark. Watches nest: a signal counts if it came after the
+    earliest open watch began (a command's, then its output folder's), so a signal
+    received, and swallowed, before an output folder opened still stops its commit,
+    while one left from an earlier, finished use (a test) does not.
+    """
+    mark = len(_PENDING)
+    _WATCHES.append(mark)
+    return mark
+
+
+def end(mark: int) -> None:
+    """Close the watch :func:`begin` returned ``mark`` for."""
+    with contextlib.suppress(ValueError):
+        _WATCHES.remove(mark)
+
+
+def pending() -> int | None:
+    """The first signal received during the open watches, or None (also when none is open)."""
+    if not _WATCHES:
+        return None
+    new = _PENDING[min(_WATCHES):]
+    return new[0] if new else None
+
+
+def raise_pending() -> None:
+    """Raise the exception of :func:`pending`'s signal again (nothing if there is none)."""
+    signum = pending()
+    if signum is not None:
+        raise_signal_exception(signum)
