@@ -107,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     mark = interrupts.begin()
     saved = interrupts.install()
     try:
-        status = _main(argv)
+        status = _main(argv, mark)
         signum = interrupts.pending()
     finally:
         interrupts.restore(saved)
@@ -119,7 +119,9 @@ def main(argv: list[str] | None = None) -> int:
     return status
 
 
-def _main(argv: list[str]) -> int:
+def _main(argv: list[str], mark) -> int:
+    from .core import interrupts
+
     progress = _Progress(True)
     try:
         argv = _load_system_files(argv)
@@ -151,7 +153,9 @@ def _main(argv: list[str]) -> int:
         return 0
     except KeyboardInterrupt:
         progress.close()
-        print("crossval: interrupted; nothing was written", file=sys.stderr)
+        written = interrupts.committed_since(mark)     # an interrupt during a commit acts after it
+        print(f"crossval: interrupted after {written[-1]} was written whole" if written else
+              "crossval: interrupted; nothing was written", file=sys.stderr)
         return 130
     except CrossvalError as exc:
         progress.close()

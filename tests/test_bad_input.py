@@ -814,3 +814,64 @@ def test_the_same_systems_file_twice_is_read_once(cli, tmp_path, registry):
     f.write_text(USER_SYSTEM.format(name="once_robot"))
     r = cli("--systems", f, "--systems", f, "models")
     assert r.code == 0, r.err
+
+
+# --------------------------------------------------------- interrupts at many points of a run
+INTERRUPTER = """\
+import os, signal, sys, threading
+point, argv = sys.argv[1], sys.argv[2:]
+me, fired = os.getpid(), []
+
+def fire():
+    if not fired and os.getpid() == me:
+        fired.append(point)
+        os.kill(me, signal.SIGINT)
+
+if point.startswith("fork-"):              # a SIGINT inside a fork hook (the parent's or a child's)
+    hook = point[len("fork-"):]
+    os.register_at_fork(**{hook: fire if hook != "after_in_child" else
+                                 (lambda: os.kill(os.getppid(), signal.SIGINT))})
+else:                                       # at the first call of a function of that name
+    def profile(frame, event, arg):
+        if event == "call" and frame.f_code.co_name == point:
+            fire()
+    sys.setprofile(profile)
+    threading.setprofile(profile)
+from crossval.cli import main
+sys.exit(main(argv))
+"""
+#: where the SIGINT comes: fork hooks, then functions of a sweep from its start to its commit
+#: (loading, the derivation, the pool, a finished variant, the rows, the plots, the commit)
+INTERRUPT_POINTS = ["fork-before", "fork-after_in_parent", "fork-after_in_child", "load_model",
+                    "prepare", "_submit", "finish", "_write", "draw_parts", "commit",
+                    "_replace_files"]
+
+
+@pytest.fixture(scope="module")
+def previous_sweep(tmp_path_factory):
+    out = tmp_path_factory.mktemp("interrupted") / "sweep"
+    r = call([*SWEEP, "--out", out])
+    assert r.code == 0, r.err
+    return out
+
+
+@pytest.mark.parametrize("point", INTERRUPT_POINTS)
+def test_an_interrupt_at_any_point_ends_with_130_and_leaves_the_previous_result(previous_sweep,
+                                                                               point):
+    out = previous_sweep
+    before = snapshot(out)
+    args = ["sweep", "shell_pendulum", "--set", "pendulum.mass=1.5:2:2", "--jobs", "2", "--quiet",
+            "--out", out]
+    r = subprocess.run([sys.executable, "-c", INTERRUPTER, point, *map(str, args)],
+                       capture_output=True, text=True, timeout=300, cwd=out.parent)
+    assert r.returncode == 130, (point, r.returncode, r.stderr)
+    assert "Exception ignored" not in r.stderr and "Traceback" not in r.stderr
+    after = snapshot(out)
+    assert leftovers(out.parent) == []
+    if point != "_replace_files":
+        assert message(r.stderr) == "crossval: interrupted; nothing was written"
+        assert after == before
+    else:                 # inside the commit the signal waits for it: the new result, whole
+        assert message(r.stderr) == f"crossval: interrupted after {out} was written whole"
+        assert sorted(after) == sorted(before) and after["sweep.json"] != before["sweep.json"]
+        assert json.loads(after[MANIFEST])["complete"] is True

@@ -149,6 +149,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     with _signals_deferred():
         interrupts.raise_pending()              # an interrupt that something swallowed
         replace_atomically(p, data, mode)
+        interrupts.note_commit(os.fspath(path))
     return p
 
 

@@ -29,8 +29,10 @@ SIGNALS = tuple(s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGH
 
 #: every signal :func:`handler` received, in order (a process-wide record)
 _PENDING: list[int] = []
-#: the marks of the open watches (:func:`begin`)
-_WATCHES: list[int] = []
+#: what was committed (an output folder, a file), in order (:func:`note_commit`)
+_COMMITTED: list[str] = []
+#: the marks of the open watches (:func:`begin`): (signals, commits) recorded before each
+_WATCHES: list[tuple[int, int]] = []
 
 
 def handler(signum, frame) -> None:
@@ -72,7 +74,7 @@ def restore(old: dict) -> None:
         signal.signal(s, h)
 
 
-def begin() -> int:
+def begin() -> tuple[int, int]:
     """Open a watch: :func:`pending` counts the signals from now on until :func:`end`.
 
     Returns the watch's mark. Watches nest: a signal counts if it came after the
@@ -80,12 +82,12 @@ def begin() -> int:
     received, and swallowed, before an output folder opened still stops its commit,
     while one left from an earlier, finished use (a test) does not.
     """
-    mark = len(_PENDING)
+    mark = (len(_PENDING), len(_COMMITTED))
     _WATCHES.append(mark)
     return mark
 
 
-def end(mark: int) -> None:
+def end(mark: tuple[int, int]) -> None:
     """Close the watch :func:`begin` returned ``mark`` for."""
     with contextlib.suppress(ValueError):
         _WATCHES.remove(mark)
@@ -95,7 +97,7 @@ def pending() -> int | None:
     """The first signal received during the open watches, or None (also when none is open)."""
     if not _WATCHES:
         return None
-    new = _PENDING[min(_WATCHES):]
+    new = _PENDING[min(m[0] for m in _WATCHES):]
     return new[0] if new else None
 
 
@@ -104,3 +106,13 @@ def raise_pending() -> None:
     signum = pending()
     if signum is not None:
         raise_signal_exception(signum)
+
+
+def note_commit(what: str) -> None:
+    """Record that ``what`` (an output folder, a file) was committed, whole."""
+    _COMMITTED.append(what)
+
+
+def committed_since(mark: tuple[int, int]) -> list[str]:
+    """What was committed since the watch ``mark`` began (an interrupt's message says it)."""
+    return _COMMITTED[mark[1]:]

@@ -130,7 +130,7 @@ class OutputFolder:
         self._lock_fd: int | None = None
         self._lock_path: Path | None = None
         self._handlers: dict = {}
-        self._watch: int | None = None
+        self._watch: tuple[int, int] | None = None
         self._created_parents: list[Path] = []
         self._committed = False
 
@@ -265,6 +265,7 @@ class OutputFolder:
                 self._replace_files(new)
             self.staging = None
             self._committed = True
+            interrupts.note_commit(self.given)
         return new
 
     def _manifest(self, files, complete: bool) -> dict:
