@@ -131,6 +131,9 @@ def _main(argv: list[str], mark) -> int:
             import os
             from .core.mjcf import ALLOW_OUTSIDE
             os.environ[ALLOW_OUTSIDE] = "1"
+        if args.command != "models":            # the cache is checked before any work
+            from analytic.held.store import cache_dir
+            cache_dir()
         if args.command == "report":
             return _report(args, progress)
         if args.command == "sweep":
@@ -161,8 +164,12 @@ def _main(argv: list[str], mark) -> int:
         progress.close()
         print(f"crossval: error: {exc}", file=sys.stderr)
         return 2
-    except Exception:
+    except Exception as exc:
         progress.close()
+        from analytic.held.private import CacheFolderError
+        if isinstance(exc, CacheFolderError):         # the cache folder: the user's to fix
+            print(f"crossval: error: {exc}", file=sys.stderr)
+            return 2
         import traceback
         traceback.print_exc()
         print("crossval: internal error (exit 4): the traceback above is a bug", file=sys.stderr)

@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Sequence
 import numba
 
 from .abi import RHS_SIGNATURE_TEXT
+from .private import private_folder, protect_compiled
 from .store import CacheEntry, cached
 
 if TYPE_CHECKING:
@@ -44,6 +45,11 @@ def load_rhs(entry: CacheEntry):
     name = entry.path.stem
     mod = sys.modules.get(name)
     if mod is None or getattr(mod, "__file__", None) != str(entry.path):
+        if numba.config.CACHE_DIR:            # numba's files elsewhere: that folder is checked
+            private_folder(numba.config.CACHE_DIR, "NUMBA_CACHE_DIR")
+        # numba's index is a pickle: files of this module planted by anyone else are refused
+        # before the import reads them, and numba's new files are made private after it
+        protect_compiled(entry.path.parent, name)
         spec = importlib.util.spec_from_file_location(name, entry.path)
         mod = importlib.util.module_from_spec(spec)
         sys.modules[name] = mod       # before executing: numba's cache loader imports it by name
@@ -52,6 +58,7 @@ def load_rhs(entry: CacheEntry):
         except BaseException:
             del sys.modules[name]
             raise
+        protect_compiled(entry.path.parent, name)
     return mod.rhs
 
 

@@ -9,6 +9,11 @@ Rules
   on (:func:`analytic.held.codegen.package_key_source` puts the whole text of the
   derivation's modules and the package versions in it), so a changed derivation
   can never be served stale text.
+* Privacy (:mod:`analytic.held.private`): the folder is created 0700 and every file
+  0600 whatever the umask; a folder that is not the user's own or that group or
+  others may write is refused (:class:`CacheFolderError`, one line saying how to
+  fix it), and so is an entry file, or a numba file of a generated module, that
+  someone else owns or may write: the cache holds code that is imported.
 * Integrity: the first line of every entry holds the SHA-256 of the rest; a file
   that does not match is rebuilt, never used.
 * Writes are atomic: a temporary file in the same folder, then ``os.replace``.
@@ -24,11 +29,14 @@ from __future__ import annotations
 import hashlib
 import os
 import re
+import stat
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
+
+from .private import FILE_MODE, CacheFolderError, check_entry, private_folder  # noqa: F401
 
 ENV_VAR = "CROSSVAL_CACHE_DIR"
 HEADER = "# rolling-crossval cache, sha256 of the rest: "
@@ -37,15 +45,15 @@ _DAY = 86400.0
 
 
 def cache_dir() -> Path:
-    """The cache folder (see module docstring); created if missing."""
+    """The cache folder (see module docstring); created (mode 0700) if missing, else checked
+    (:func:`analytic.held.private.private_folder`)."""
     env = os.environ.get(ENV_VAR)
     if env:
         root = Path(env)
     else:
         base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
         root = Path(base) / "rolling-crossval"
-    root.mkdir(parents=True, exist_ok=True)
-    return root
+    return private_folder(root)
 
 
 def key_of(key_source: str) -> str:
@@ -70,9 +78,21 @@ def _digest(text: str) -> str:
 
 def _read_verified(path: Path) -> str | None:
     try:
-        raw = path.read_text()
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except OSError:
+        return None
+    try:
+        check_entry(path, fd)                       # someone else's file is never read
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            return None
+        with os.fdopen(fd, "r") as fh:
+            fd = -1
+            raw = fh.read()
     except (OSError, UnicodeDecodeError):
         return None
+    finally:
+        if fd >= 0:
+            os.close(fd)
     head, sep, body = raw.partition("\n")
     if not sep or not head.startswith(HEADER) or head[len(HEADER):] != _digest(body):
         return None
@@ -82,6 +102,7 @@ def _read_verified(path: Path) -> str | None:
 def _write_atomic(path: Path, text: str) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
     try:
+        os.fchmod(fd, FILE_MODE)
         with os.fdopen(fd, "w") as fh:
             fh.write(HEADER + _digest(text) + "\n" + text)
         os.replace(tmp, path)

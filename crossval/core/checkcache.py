@@ -16,7 +16,8 @@ SHA-256 of a *key source* that contains
 * the Python, NumPy, SciPy, SymPy, numba and MuJoCo versions,
 
 so that an edit of any of them recomputes the checks: a stale result is never
-served.  A record read back from the cache says so in its note.  Records, errata
+served.  A record read back from the cache says so in its note, and is judged again
+from its value and tolerance: the stored verdict is never used.  Records, errata
 and the checks' ``data`` are stored as JSON; ``data`` may hold numbers, strings,
 lists, tuples, string-keyed dicts and NumPy arrays (floats written with ``repr``:
 read back bit for bit), and anything else is refused.
@@ -35,7 +36,7 @@ from typing import Callable, Iterable
 import numpy as np
 
 from .contract import Checks
-from .records import CaseRecord, Erratum
+from .records import INFORMATIONAL, CaseRecord, Erratum, Tolerance
 
 #: appended, in parentheses with the computation's time, to the note of every record served
 #: from the cache
@@ -105,11 +106,18 @@ def _dump(checks: Checks) -> str:
                        "data": _encode(dict(checks.data))}, indent=0)
 
 
+def _judged_again(r: CaseRecord) -> CaseRecord:
+    """A stored record judged again from its value and tolerance: a stored ``passed`` is never
+    trusted (an edited file, or one a bug wrote, cannot produce a pass)."""
+    passed = Tolerance(r.tolerance, r.note or INFORMATIONAL, r.bound).admits(r.value)
+    return replace(r, value=float(r.value), passed=passed)
+
+
 def _load(text: str, seconds: float) -> Checks:
-    """The stored checks; each record's time is this run's (``seconds``, the read), and its
-    note keeps the time the computation took."""
+    """The stored checks, each record judged again (:func:`_judged_again`); each record's time
+    is this run's (``seconds``, the read), and its note keeps the time the computation took."""
     raw = json.loads(text)
-    records = [CaseRecord(**r) for r in raw["records"]]
+    records = [_judged_again(CaseRecord(**r)) for r in raw["records"]]
     return Checks([replace(r, wall_s=seconds, note=f"{r.note} ({CACHED_NOTE}; computed in "
                                                    f"{r.wall_s:.2g} s)".strip()) for r in records],
                   [Erratum(**e) for e in raw["errata"]], _decode(raw.get("data", {})))
@@ -134,4 +142,9 @@ def cached_checks(tag: str, source: str, compute: Callable[[], Checks]) -> Check
 
     start = time.perf_counter()
     entry = cached(source, build, tag=f"checks_{tag}", suffix=".json")
-    return fresh[0] if fresh else _load(entry.text, time.perf_counter() - start)
+    if fresh:
+        return fresh[0]
+    try:
+        return _load(entry.text, time.perf_counter() - start)
+    except (ValueError, TypeError, KeyError, AttributeError):     # not a layout we wrote
+        return compute()
