@@ -287,6 +287,8 @@ def _sweep(args, progress) -> int:
 
     system = get_system(args.system)
     axes = [parse_set(s) for s in args.sets]
+    if args.max_variants is not None and args.max_variants < 1:
+        raise UsageError(f"--max-variants must be at least 1, not {args.max_variants}")
     n = check_axes(axes, args.max_variants or MAX_VARIANTS)
     jobs = _jobs(args)
     _check_out(args.out)

@@ -28,6 +28,7 @@ from __future__ import annotations
 import csv
 import itertools
 import json
+import os
 import re
 import tempfile
 import time
@@ -244,6 +245,7 @@ def run_sweep(system, base: Path, axes: list[Axis], scenario: str, out: Path, *,
     client = _connect(scheduler) if scheduler else None
     try:
         params = system.load(base)          # every file check first: MjSpec reads includes too
+        check_inputs_outside(Path(base), Path(out))
         preflight(system, Path(base), axes)
         # derive and compile once in this process: the forked workers inherit it
         sc = system.scenarios(params, True)[scenario]
@@ -267,6 +269,19 @@ def run_sweep(system, base: Path, axes: list[Axis], scenario: str, out: Path, *,
         if client is not None:
             client.close()
     return rows
+
+
+def check_inputs_outside(base: Path, out: Path) -> None:
+    """Refuse a base MJCF (or a file it includes or reads) inside the output folder: the sweep
+    would write over its own input (``--model DIR/variants/variant_0000.xml --out DIR``)."""
+    from .core.modelfile import check_confined
+    target = Path(os.path.realpath(out))
+    for f in [base, *check_confined(base, allow_outside=True)]:
+        real = Path(os.path.realpath(f))
+        if real == target or target in real.parents:
+            what = f"--model {base}" + ("" if f == base else f": the file it reads, {f},")
+            raise SweepError(f"{what} is inside the output folder {out}: the sweep would write "
+                             "over its own input; copy it elsewhere or choose another --out")
 
 
 _ADDRESS = re.compile(r"^(tcp|tls|inproc|ucx|ws|wss)://[^\s/:]+(:\d+)?/?$")

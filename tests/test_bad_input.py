@@ -875,3 +875,36 @@ def test_an_interrupt_at_any_point_ends_with_130_and_leaves_the_previous_result(
         assert message(r.stderr) == f"crossval: interrupted after {out} was written whole"
         assert sorted(after) == sorted(before) and after["sweep.json"] != before["sweep.json"]
         assert json.loads(after[MANIFEST])["complete"] is True
+
+
+# ------------------------------------------------------------- a sweep never writes its inputs
+@pytest.mark.parametrize("where", ["a-variant-of-the-sweep", "beside-in-out", "include-in-out"])
+def test_a_sweep_whose_model_is_inside_its_output_folder_is_refused(cli, tmp_path, partial, where):
+    d = partial.folder
+    before = snapshot(d)
+    if where == "a-variant-of-the-sweep":       # the case: it replaced that file
+        model, out, named = d / "variants" / "variant_0000.xml", d, "--model"
+    elif where == "beside-in-out":
+        out = tmp_path / "study"
+        out.mkdir()
+        model = out / "base.xml"
+        model.write_text(PLANAR.read_text())
+        named = "--model"
+    else:                                        # the model outside, the file it includes inside
+        out = tmp_path / "study"
+        (out / "parts").mkdir(parents=True)
+        (out / "parts" / "robot.xml").write_text(mujoco.MjSpec.from_file(str(PLANAR)).to_xml())
+        model = tmp_path / "base.xml"
+        model.write_text('<mujoco model="shell_pendulum"><include file="study/parts/robot.xml"/>'
+                         '</mujoco>')
+        named = "the file it reads"
+    refused(cli(*SWEEP, "--model", model, "--out", out, "--force"), 2, model, named,
+            f"is inside the output folder {out}")
+    assert snapshot(d) == before
+
+
+@pytest.mark.parametrize("n", ["0", "-5"])
+def test_max_variants_below_one_is_refused(cli, tmp_path, n):
+    refused(cli(*SWEEP, "--max-variants", n, "--out", tmp_path / "out"), 2,
+            f"--max-variants must be at least 1, not {n}")
+    assert not (tmp_path / "out").exists()
