@@ -103,15 +103,26 @@ def main(argv: list[str] | None = None) -> int:
     """
     from .core import interrupts
 
+    import os
+
+    from .core.budget import STEPS_VAR, TIMEOUT_VAR
+    from .core.mjcf import ALLOW_OUTSIDE
+
     argv = list(sys.argv[1:] if argv is None else argv)
     mark = interrupts.begin()
     saved = interrupts.install()
+    options = {v: os.environ.get(v) for v in (ALLOW_OUTSIDE, STEPS_VAR, TIMEOUT_VAR)}
     try:
         status = _main(argv, mark)
         signum = interrupts.pending()
     finally:
         interrupts.restore(saved)
         interrupts.end(mark)
+        for var, value in options.items():      # options passed to workers: not left behind
+            if value is None:
+                os.environ.pop(var, None)
+            else:
+                os.environ[var] = value
     if signum is not None and status != 128 + signum:    # an interrupt something swallowed
         print("crossval: interrupted (outputs are committed whole before an interrupt, or not at "
               "all)", file=sys.stderr)
@@ -131,6 +142,9 @@ def _main(argv: list[str], mark) -> int:
             import os
             from .core.mjcf import ALLOW_OUTSIDE
             os.environ[ALLOW_OUTSIDE] = "1"
+        if hasattr(args, "max_steps"):
+            from .core.budget import set_from_options
+            set_from_options(args.max_steps, args.side_timeout)
         if args.command != "models":            # the cache is checked before any work
             from analytic.held.store import cache_dir
             cache_dir()

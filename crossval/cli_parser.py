@@ -32,8 +32,17 @@ model cannot represent is an error that says why, never a pass.
 
 
 
-def _shared(parser, *, force: bool = False, outside: bool = False) -> None:
+def _shared(parser, *, force: bool = False, outside: bool = False, budgets: bool = True) -> None:
     """The options several subcommands share, said once."""
+    if budgets:
+        from .core.budget import MAX_STEPS, SIDE_TIMEOUT
+        parser.add_argument("--max-steps", type=int, default=None, metavar="N",
+                            help=f"run a simulation of more than {MAX_STEPS:,} MuJoCo steps (or "
+                                 "hold periods): the default budget, which refuses a timestep "
+                                 "too fine to be meant before anything runs")
+        parser.add_argument("--side-timeout", type=float, default=None, metavar="S",
+                            help=f"stop a simulation (your own functions in it included) still "
+                                 f"running after S seconds (default {SIDE_TIMEOUT:g})")
     if force:
         parser.add_argument("--force", action="store_true",
                             help="write into a folder that also holds files crossval did not "

@@ -237,6 +237,7 @@ def run_sweep(system, base: Path, axes: list[Axis], scenario: str, out: Path, *,
               scheduler: str | None = None, progress=None, force: bool = False,
               max_variants: int = MAX_VARIANTS) -> list[dict]:
     """Check, run and write a sweep; return its rows (one per grid point, in grid order)."""
+    from .core.harness import check_budget
     from .core.outputs import OutputFolder
 
     if jobs < 1:
@@ -246,9 +247,10 @@ def run_sweep(system, base: Path, axes: list[Axis], scenario: str, out: Path, *,
     try:
         params = system.load(base)          # every file check first: MjSpec reads includes too
         check_inputs_outside(Path(base), Path(out))
+        sc = system.scenarios(params, True)[scenario]
+        check_budget(system, [Path(base)], [sc])
         preflight(system, Path(base), axes)
         # derive and compile once in this process: the forked workers inherit it
-        sc = system.scenarios(params, True)[scenario]
         system.prepare(params, system.sides(params, [Path(base)], sc, True))
         with OutputFolder(out, tool="crossval sweep", force=force) as folder:
             variants = folder.staging / "variants"

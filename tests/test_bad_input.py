@@ -44,7 +44,7 @@ from crossval.core.mjcf import ALLOW_OUTSIDE
 from crossval.core.outputs import MANIFEST, OutputFolder
 from crossval.systems import get_system
 
-from privileges import open_tmpdir, unprivileged  # noqa: E402
+from privileges import NOBODY, open_tmpdir, unprivileged  # noqa: E402
 
 #: "before any simulation", as a time [s]: the refusals measured here take < 0.6 s in this
 #: process (most < 0.05 s); the shell pendulum's quick open-loop run takes 2.2-2.7 s
@@ -223,8 +223,13 @@ def test_run_model_folder_empty_or_unreadable_is_named_as_such(tmp_path, kind, c
                     {"folder": "is a folder, not an MJCF file", "empty": "is empty"}[kind])
             return
         os.chmod(model, 0o000)
+        cache = d / "cache"                      # the unprivileged user's own cache folder
+        cache.mkdir(mode=0o700)
+        if os.geteuid() == 0:
+            os.chown(cache, NOBODY, NOBODY)
 
         def as_nobody():
+            os.environ["CROSSVAL_CACHE_DIR"] = str(cache)
             r = call([*RUN, "--model", model])
             raise RuntimeError(f"{r.code}\n{r.wall_s}\n{r.err}")
 
@@ -908,3 +913,80 @@ def test_max_variants_below_one_is_refused(cli, tmp_path, n):
     refused(cli(*SWEEP, "--max-variants", n, "--out", tmp_path / "out"), 2,
             f"--max-variants must be at least 1, not {n}")
     assert not (tmp_path / "out").exists()
+
+
+# ------------------------------------------------------------------------- budgets and hangs
+TURNTABLE = Path(__file__).resolve().parents[1] / "examples" / "turntable"
+HANGING = f"""\
+import dataclasses, sys
+sys.path.insert(0, {str(TURNTABLE)!r})
+import turntable_system as ts
+from crossval.systems import register
+
+
+def to_mujoco(model, data, t, x, u, p):
+    while True:             # a user's function that never returns
+        pass
+
+
+SHORT = dataclasses.replace(ts.ORBIT, t_final=0.5)   # the analytic side well inside the clock
+SYSTEM = register(dataclasses.replace(ts.SYSTEM, name="hanging_turntable", to_mujoco=to_mujoco,
+                                      scenario_list=[SHORT], convergence=None))
+"""
+
+
+@pytest.mark.parametrize("dt,steps", [(1e-7, "1e+08"), (1e-9, "1e+10")], ids=["1e-7", "1e-9"])
+def test_a_timestep_too_fine_to_be_meant_is_refused_before_it_starts(cli, tmp_path, dt, steps):
+    """1e-7 s stepped for ~17 min per twin; 1e-9 s asked for 74.5 GiB and exited 4."""
+    bad = spec_variant(tmp_path / "fine.xml", PLANAR, lambda s: setattr(s.option, "timestep", dt))
+    line = refused(cli(*RUN, "--model", bad), 2, bad, f"takes {steps} MuJoCo steps",
+                   "more than the budget of 2,000,000 per simulation", "give --max-steps")
+    assert "17 times the longest bundled run" in line
+    # --max-steps raises the budget: the check passes (stopped by an unknown scenario next)
+    refused(cli("run", "shell_pendulum", "--model", bad, "--max-steps", "1e10", "--scenario", "x"),
+            2, "argument --max-steps: invalid int value")
+    refused(cli("run", "shell_pendulum", "--model", bad, "--max-steps", "0"), 2,
+            "--max-steps must be at least 1, not 0")
+
+
+def test_max_steps_lets_a_fine_timestep_run(cli, tmp_path, monkeypatch):
+    from crossval.core import budget
+    bad = spec_variant(tmp_path / "fine.xml", PLANAR, lambda s: setattr(s.option, "timestep", 1e-4))
+    monkeypatch.setattr(budget, "MAX_STEPS", 50_000)          # 10 s at 1e-4 s: 100,000 steps
+    refused(cli(*RUN, "--model", bad), 2, "more than the budget of 50,000")
+    monkeypatch.setattr(crossval.core.harness, "select", lambda *a: (_ for _ in ()).throw(
+        crossval.core.errors.UsageError("stopped after the budget check")))
+    r = cli(*RUN, "--model", bad, "--max-steps", "100000")
+    assert r.code == 2 and "stopped after the budget check" in r.err, r.err
+
+
+def test_a_user_function_that_never_returns_is_stopped_by_the_side_timeout(tmp_path):
+    """The user's to_mujoco loops for ever: stopped after --side-timeout, one line naming it
+    (a worker's, --jobs 2), exit 2."""
+    f = tmp_path / "hanging_system.py"
+    f.write_text(HANGING)
+    t0 = time.perf_counter()
+    r = subprocess.run([sys.executable, "-m", "crossval.cli", "--systems", str(f), "run",
+                        "hanging_turntable", "--jobs", "2", "--side-timeout", "3", "--quiet"],
+                       capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    line = message(r.stderr)
+    assert "still running after --side-timeout 3 s, in to_mujoco (" in line, line
+    assert f"{f}:8)" in line and time.perf_counter() - t0 < 120
+
+
+@pytest.mark.parametrize("where", ["model", "include"])
+def test_a_fifo_as_model_or_include_is_refused_before_anything_reads_it(tmp_path, where):
+    """A FIFO blocked for ever (a lookup read it before the regular-file check): a subprocess,
+    so that a regression fails by its timeout instead of hanging the suite."""
+    fifo = tmp_path / "pipe.xml"
+    os.mkfifo(fifo)
+    model = fifo
+    if where == "include":
+        model = tmp_path / "robot.xml"
+        model.write_text('<mujoco model="shell_pendulum"><include file="pipe.xml"/></mujoco>')
+    r = subprocess.run([sys.executable, "-m", "crossval.cli", *RUN, "--model", str(model)],
+                       capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    line = message(r.stderr)
+    assert "a FIFO (named pipe), not a regular file" in line and str(fifo) in line, line

@@ -59,11 +59,14 @@ def _mkdir_private(path: Path) -> None:
         os.chmod(d, FOLDER_MODE)            # mkdir's mode is reduced by the umask, not raised
 
 
-def _refuse_loose(path: Path, st: os.stat_result, what: str, fix: str) -> None:
+def _refuse_loose(path: Path, st: os.stat_result, what: str, fix: str,
+                  not_mine: str | None = None) -> None:
+    """CacheFolderError if ``st`` is not the user's own (``not_mine`` says what to do, default
+    ``fix``) or if group or others may write it (``fix`` says what to do)."""
     me = os.geteuid()
     if st.st_uid != me:
         raise CacheFolderError(f"{path}: {what} belongs to {_owner_name(st.st_uid)}, not to you: "
-                               f"code in it would run as you; {fix}")
+                               f"code in it would run as you; {not_mine or fix}")
     if st.st_mode & _LOOSE:
         raise CacheFolderError(f"{path}: {what} is writable by "
                                + ("group and others" if st.st_mode & stat.S_IWOTH and
@@ -97,7 +100,8 @@ def private_folder(path: str | os.PathLike, variable: str = "CROSSVAL_CACHE_DIR"
                                f"{_owner_name(link.st_uid)}; {other}")
     if not stat.S_ISDIR(st.st_mode):
         raise CacheFolderError(f"{path}: the cache folder is not a folder; remove it, or {other}")
-    _refuse_loose(path, st, "the cache folder", f"run `chmod 700 {path}` if it is yours, or {other}")
+    _refuse_loose(path, st, "the cache folder", f"run `chmod 700 {path}` if it is yours, or {other}",
+                  other)
     if not os.access(path, os.W_OK | os.X_OK):
         raise CacheFolderError(f"{path}: the cache folder cannot be written; make it writable "
                                f"(chmod 700), or {other}")

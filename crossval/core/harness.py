@@ -106,11 +106,13 @@ def _call_side(side: Side, **needed):
     import mujoco
 
     from .modelfile import one_line
+    from .budget import side_clock
     warned: list[str] = []
     previous = mujoco.get_mju_user_warning()
     mujoco.set_mju_user_warning(warned.append)
     try:
-        result = side.run(**needed)
+        with side_clock(side.label):              # --side-timeout: a side that never returns
+            result = side.run(**needed)
     finally:
         mujoco.set_mju_user_warning(previous)
     if warned:
@@ -169,6 +171,7 @@ def plan(system: System, mjcfs: Sequence[str | Path] | None = None,
     chosen = select(system, params, scenarios, quick)
     if law is not None:
         chosen = [law(sc) for sc in chosen]
+    check_budget(system, paths, chosen)
     sides = {sc.name: system.sides(params, paths, sc, quick) for sc in chosen}
     blame = getattr(law, "blame", None)          # a user's input file: its values are at fault
     if blame is not None:
@@ -176,6 +179,21 @@ def plan(system: System, mjcfs: Sequence[str | Path] | None = None,
                         for s in group] for name, group in sides.items()}
     study_sides = system.studies(params, paths) if studies else []
     return Plan(system, paths, params, chosen, sides, study_sides, quick, checks)
+
+
+def check_budget(system: System, paths: Sequence[Path], scenarios: Sequence[Scenario]) -> None:
+    """Refuse, before any simulation, a scenario whose twin needs more steps than the budget
+    (:func:`crossval.core.budget.check_steps`, ``--max-steps``)."""
+    from .budget import check_steps
+    from .errors import ModelError
+    from .mjcf import load_model
+    for path in paths:
+        try:
+            timestep = load_model(path).opt.timestep
+        except ModelError:          # not an MJCF MuJoCo compiles (a test's stand-in): periods only
+            timestep = None
+        for sc in scenarios:
+            check_steps(system.name, sc, timestep, path)
 
 
 def finish(p: Plan, done: dict[tuple[str, str], Any], checks: Checks | None = None,
