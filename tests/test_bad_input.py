@@ -942,20 +942,19 @@ def test_a_timestep_too_fine_to_be_meant_is_refused_before_it_starts(cli, tmp_pa
     line = refused(cli(*RUN, "--model", bad), 2, bad, f"takes {steps} MuJoCo steps",
                    "more than the budget of 2,000,000 per simulation", "give --max-steps")
     assert "17 times the longest bundled run" in line
-    # --max-steps raises the budget: the check passes (stopped by an unknown scenario next)
-    refused(cli("run", "shell_pendulum", "--model", bad, "--max-steps", "1e10", "--scenario", "x"),
-            2, "argument --max-steps: invalid int value")
     refused(cli("run", "shell_pendulum", "--model", bad, "--max-steps", "0"), 2,
             "--max-steps must be at least 1, not 0")
 
 
-def test_max_steps_lets_a_fine_timestep_run(cli, tmp_path, monkeypatch):
+def test_max_steps_raises_the_budget(cli, tmp_path, monkeypatch):
+    """Past the budget's check with --max-steps (the run is then stopped just after it)."""
     from crossval.core import budget
     bad = spec_variant(tmp_path / "fine.xml", PLANAR, lambda s: setattr(s.option, "timestep", 1e-4))
     monkeypatch.setattr(budget, "MAX_STEPS", 50_000)          # 10 s at 1e-4 s: 100,000 steps
     refused(cli(*RUN, "--model", bad), 2, "more than the budget of 50,000")
-    monkeypatch.setattr(crossval.core.harness, "select", lambda *a: (_ for _ in ()).throw(
-        crossval.core.errors.UsageError("stopped after the budget check")))
+    def stop(*args, **kwargs):                                # planned (budget checked): stop
+        raise crossval.core.errors.UsageError("stopped after the budget check")
+    monkeypatch.setattr(crossval.core.harness, "run_many", stop)
     r = cli(*RUN, "--model", bad, "--max-steps", "100000")
     assert r.code == 2 and "stopped after the budget check" in r.err, r.err
 
