@@ -159,10 +159,15 @@ def label(axes: list[Axis], combo) -> str:
 
 def write_variant(spec: mujoco.MjSpec, path: Path, base: Path, what: str) -> None:
     """Compile (one-line error naming the variant) and write the variant's MJCF."""
+    from .core.modelcheck import check_plausible
     try:
-        spec.compile()
+        model = spec.compile()
     except ValueError as exc:
         raise ModelError(base, f"variant {what} does not compile: {' '.join(str(exc).split())}") from None
+    try:
+        check_plausible(model, None)
+    except ModelError as exc:
+        raise ModelError(base, f"variant {what} {exc.message}") from None
     path.write_text(spec_to_xml(spec, f"variant {what}"))
 
 

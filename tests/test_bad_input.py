@@ -989,3 +989,43 @@ def test_a_fifo_as_model_or_include_is_refused_before_anything_reads_it(tmp_path
     assert r.returncode == 2, r.stderr
     line = message(r.stderr)
     assert "a FIFO (named pipe), not a regular file" in line and str(fifo) in line, line
+
+
+# ------------------------------------------------------------------- physical plausibility
+@pytest.mark.parametrize("where,attr,value,named", [
+    (".//geom[@name='shell_surface']", "size", "1e-300", "geom 'shell_surface' size[0] = 1e-300 m"),
+    (".//body[@name='pendulum']/inertial", "mass", "1e-13", "body 'pendulum' mass[0] = 1e-13 kg"),
+    (".//body[@name='pendulum']/inertial", "mass", "1e13", "body 'pendulum' mass[0] = 1e+13 kg"),
+], ids=["radius-1e-300", "mass-1e-13", "mass-1e13"])
+def test_a_length_or_mass_outside_what_double_precision_resolves_is_named(cli, tmp_path, where,
+                                                                          attr, value, named):
+    """A 1e-300 m shell gave an angle tolerance of 2e+292 rad that no result could exceed."""
+    bad = xml_variant(tmp_path / "bad.xml", PLANAR, where, attr, value)
+    refused(cli(*RUN, "--model", bad), 2, bad, named, "from 1e-12 to 1e+12 in SI units")
+
+
+def test_a_tolerance_larger_than_the_angle_it_bounds_cannot_pass(cli, tmp_path):
+    """A 1e-8 m shell (plausible as a length) makes the angle figure 2e-8 m / R = 2 rad, more
+    than the pendulum ever swings: that record fails and says why."""
+    from crossval.systems.shell_pendulum.system import set_shell_radius
+    spec = mujoco.MjSpec.from_file(str(PLANAR))
+    set_shell_radius(spec, 1e-8)
+    bad = tmp_path / "tiny_shell.xml"
+    bad.write_text(crossval.core.mjcf.spec_to_xml(spec))
+    cases = tmp_path / "cases.json"
+    r = cli(*RUN, "--model", bad, "--json", cases, "--jobs", "1")
+    assert r.code == 1, r.err
+    rec, = [c for c in json.loads(cases.read_text())["cases"]
+            if c["metric"] == "pendulum_angle_max_abs_rad" and c["reference"] == "analytic_C"]
+    assert rec["tolerance"] == pytest.approx(2.0) and rec["value"] < 1e-6
+    assert rec["verdict"] == "fail" and "is not below the quantity it bounds" in rec["note"]
+
+
+@pytest.mark.parametrize("value", ["NaN", "nAn", "INF", "-Inf", "Infinity", "+INFINITY", "-infinity"])
+def test_nan_and_infinity_in_any_letter_case_are_caught_by_the_file_scan(cli, tmp_path, value):
+    """Named by the scan of the file as written (element and attribute), not by a later check."""
+    bad = xml_variant(tmp_path / "bad.xml", PLANAR, ".//body[@name='pendulum']/inertial", "mass",
+                      value)
+    refused(cli(*RUN, "--model", bad), 2, bad,
+            f"<body name='pendulum'><inertial> mass={value!r} holds a value that is not a finite "
+            "number")

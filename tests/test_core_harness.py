@@ -381,3 +381,42 @@ def test_convergence_study_observes_the_order_of_the_error(tiny):
     for p in points:                       # largest |error| is at the first sample: 3 dt^p
         assert p.error == pytest.approx(3.0 * p.timestep ** orders[p.integrator], rel=1e-6)
         assert p.device == p.timestep and p.wall_s >= 0.0
+
+
+class SignedDeviceTwin(PowerLawTwin):
+    """The device's largest magnitude is a negative value (-5 dt), beside a positive dt."""
+
+    def simulate_twin(self, params, model, path, scenario):
+        traj = super().simulate_twin(params, model, path, scenario)
+        dev = np.full(len(traj.time), model.opt.timestep)
+        dev[len(dev) // 2] = -5.0 * model.opt.timestep
+        traj.diagnostics["dev"] = dev
+        return traj
+
+
+def test_convergence_study_reports_the_device_by_its_largest_magnitude(tiny):
+    """A device violation is a size: -5 dt is reported as 5 dt, not dt (the largest signed value)."""
+    scenario = FakeSystem().scenarios(Params(1.0))["a"]
+    spec = core_studies.ConvergenceSpec(scenario, (0.01, 0.005), ("Euler",), "x", device="dev")
+    points, _ = core_studies.convergence_study(SignedDeviceTwin(), Params(1.0), tiny, spec)
+    assert [p.device for p in points] == [pytest.approx(5.0 * p.timestep) for p in points]
+
+
+def test_a_tolerance_not_below_the_quantity_it_bounds_fails_and_says_so():
+    """A position figure divided by a tiny radius becomes an angle tolerance larger than any
+    angle of the run: such a record could never fail, so it fails, with the reason."""
+    from crossval.core.harness import judge_all
+    t = np.linspace(0.0, 1.0, 11)
+    runs = {"ref": Trajectory("ref", t, {"angle": 0.3 * t}),
+            "idle": Trajectory("idle", t, {"angle": 0 * t}),
+            "close": Trajectory("close", t, {"angle": 0.3 * t + 1e-3})}
+
+    def compare(cand, limit, scaled=True):
+        return Comparison("ref", cand, "angle_max_abs_rad",
+                          lambda r: float(np.max(np.abs(r["ref"]["angle"] - r[cand]["angle"]))),
+                          Tolerance(limit, "a position figure / R"),
+                          scale=(lambda r: float(np.max(np.abs(r["ref"]["angle"])))) if scaled else None)
+    judged = judge_all(FakeSystem(), "a", [compare("idle", 2.0), compare("idle", 2.0, False),
+                                           compare("close", 2.0), compare("close", 0.01)], runs)
+    assert [r.verdict for r in judged] == ["fail", "ok", "fail", "ok"]
+    assert "the tolerance 2 is not below the quantity it bounds (0.3)" in judged[0].note

@@ -371,3 +371,23 @@ def test_check_writable_file_refuses_an_unwritable_parent():
         kind, message = unprivileged(lambda: check_writable_file(d / "cases.json"))
         assert kind == "UsageError" and "cannot write into the folder" in message
         assert "Permission denied" in message
+
+
+def test_a_forced_report_into_a_sweeps_folder_keeps_every_file_of_the_sweep(tmp_path):
+    """Another tool's files are foreign to this one even under --force: not counted as its
+    own, never replaced or deleted (only the manifest, which names the writer, changes)."""
+    out = tmp_path / "study"
+    with OutputFolder(out, tool="crossval sweep") as sweep:
+        for name in ("sweep.json", "sweep.csv", "plots/overview.png", "variants/variant_0000.xml"):
+            sweep.path(name).write_text(f"sweep's {name}")
+        sweep.commit()
+    before = {k: v for k, v in snapshot(out).items() if k != MANIFEST}
+    with pytest.raises(UsageError, match="it holds the output of crossval sweep"):
+        OutputFolder(out, tool="crossval report").__enter__()
+    with OutputFolder(out, tool="crossval report", force=True) as report:
+        report.path("summary.json").write_text("report")
+        assert report.commit() == ["summary.json"]
+    after = snapshot(out)
+    assert {k: after[k] for k in before} == before
+    manifest = json.loads(after[MANIFEST])
+    assert (manifest["tool"], manifest["files"]) == ("crossval report", ["summary.json"])

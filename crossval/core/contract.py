@@ -99,6 +99,10 @@ class Comparison:
     wall_s: float | None = None
     #: where and when a failed premise was first left, e.g. ``"t = 3.21 s"`` (appended to the note)
     locate: Callable[[Runs], str] | None = None
+    #: the magnitude of the quantity a ``"max"`` tolerance bounds (e.g. the reference's largest
+    #: angle): a tolerance not below it would pass a candidate that did nothing, so the record
+    #: fails and says so (for quantities that move; one that should stay 0 gives none)
+    scale: Callable[[Runs], float] | None = None
 
 
 @dataclass

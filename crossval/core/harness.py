@@ -140,8 +140,22 @@ def judge_all(system: System, scenario: str, comparisons: list[Comparison],
                     c.tolerance, wall, premise=c.premise)
         if rec.verdict == "outside" and c.locate is not None:
             rec = replace(rec, note=f"{rec.note}; left at {c.locate(runs)}")
-        out.append(rec)
+        out.append(_against_scale(rec, c, runs))
     return out
+
+
+def _against_scale(rec: CaseRecord, c: Comparison, runs) -> CaseRecord:
+    """A ``"max"`` record whose tolerance is not below the quantity it bounds fails, saying so:
+    no result could exceed it (a position figure divided by a tiny radius, an estimate that
+    blew up)."""
+    if c.scale is None or rec.bound != "max" or rec.tolerance is None:
+        return rec
+    scale = float(c.scale(runs))
+    if rec.tolerance < scale:
+        return rec
+    return replace(rec, passed=False, note=f"{rec.note}; the tolerance {rec.tolerance:.3g} is not "
+                   f"below the quantity it bounds ({scale:.3g}): a candidate that did nothing "
+                   "would pass, so it cannot")
 
 
 @dataclass

@@ -240,7 +240,11 @@ def spec_to_xml(spec: mujoco.MjSpec, where: str = "variant") -> str:
         if setter is not None:
             put(previous)
     want = spec.compile()
-    got = mujoco.MjModel.from_xml_string(xml)
+    try:
+        got = mujoco.MjModel.from_xml_string(xml)
+    except ValueError as exc:            # a value the writer's text does not carry back
+        raise ModelError(None, f"{where}: MuJoCo cannot compile the XML its writer made of it "
+                               f"({' '.join(str(exc).split())})") from None
     for field in _ROUND_TRIP:
         a, b = getattr(want, field), getattr(got, field)
         if a.shape != b.shape or not np.array_equal(a, b):

@@ -7,6 +7,7 @@
   MuJoCo 4.1: qacc stays 0, efc_force is NaN). Some NaNs never reach the
   compiled model -- pair ``friction="nan 1"`` compiles as the default 1 --
   so :func:`load_model` also turns MuJoCo's compile-time warning into an error.
+* :func:`check_plausible` -- lengths, masses and inertias within :data:`PLAUSIBLE`.
 * :func:`check_finite_data` -- NaN/inf in the simulation state.
 * :func:`load_model` -- the file checks of :mod:`.modelfile` (readable, numbers
   finite as written, includes and assets confined to the model's folder), then
@@ -147,6 +148,51 @@ def check_finite_model(model: mujoco.MjModel, path: str | os.PathLike | None) ->
                                + "; ".join(found[:3]) + more)
 
 
+# ------------------------------------------------------------------- physically plausible sizes
+#: the magnitudes (SI units) a length, mass or inertia may have: MuJoCo treats values below
+#: mjMINVAL = 1e-15 as zero, and in double precision a model spanning more than about 24
+#: decades (1e-12 beside 1e12) cannot be stepped with any accuracy
+PLAUSIBLE = (1e-12, 1e12)
+#: fields checked, with their unit and kind; sizes, masses and inertias may be zero (a plane's
+#: infinite size, a frame body) but not tiny; positions only must not be huge
+_SIZES = {"body_mass": ("kg", "body", "mass"), "body_inertia": ("kg m^2", "body", "inertia"),
+          "geom_size": ("m", "geom", "size")}
+_POSITIONS = {"body_pos": ("m", "body", "pos"), "body_ipos": ("m", "body", "ipos"),
+              "geom_pos": ("m", "geom", "pos"), "jnt_pos": ("m", "joint", "pos"),
+              "site_pos": ("m", "site", "pos")}
+
+
+def implausible_fields(model: mujoco.MjModel) -> list[str]:
+    """Every length, mass or inertia outside :data:`PLAUSIBLE`, as ``geom 'g' size[0] = 1e-300 m``."""
+    lo, hi = PLAUSIBLE
+    found = []
+    for fields, tiny in ((_SIZES, True), (_POSITIONS, False)):
+        for field, (unit, kind, attr) in fields.items():
+            a = np.abs(np.asarray(getattr(model, field), float))
+            if not a.size:
+                continue
+            bad = (a > hi) | ((a < lo) & (a > 0) if tiny else False)
+            for row, col in np.argwhere(bad.reshape(len(a), -1)):
+                value = getattr(model, field)[row].ravel()[col]
+                found.append(f"{_name(model, kind, row)} {attr}[{col}] = {value:g} {unit}")
+    return found
+
+
+def check_plausible(model: mujoco.MjModel, path: str | os.PathLike | None) -> None:
+    """ModelError naming each length, mass or inertia outside :data:`PLAUSIBLE` (the first three).
+
+    Such a model compiles, but what it computes cannot be told from rounding, and the
+    tolerances a system derives from it (a position figure divided by a radius) would
+    become larger than anything a run can produce.
+    """
+    found = implausible_fields(model)
+    if found:
+        more = f" (and {len(found) - 3} more)" if len(found) > 3 else ""
+        raise ModelError(path, "outside what a simulation resolves in double precision (sizes, "
+                               f"masses and inertias from {PLAUSIBLE[0]:g} to {PLAUSIBLE[1]:g} in "
+                               "SI units): " + "; ".join(found[:3]) + more)
+
+
 # ------------------------------------------------------------------------------ the simulation
 _STATE = ("qpos", "qvel", "qacc", "act", "ctrl", "efc_force")
 
@@ -216,6 +262,7 @@ def load_model(path: str | os.PathLike, allow_outside: bool = False) -> mujoco.M
     finally:
         mujoco.set_mju_user_warning(previous)
     check_finite_model(model, p)
+    check_plausible(model, p)
     if warnings:
         raise ModelError(p, f"MuJoCo warned while compiling: {one_line('; '.join(warnings))}")
     return model

@@ -39,10 +39,19 @@ def _measure(metric: str, ref: str, cand: str, runs: Runs) -> float:
     return fn(runs[ref], runs[cand], name)
 
 
+def _scale(metric: str, ref: str, runs: Runs) -> float:
+    """The largest magnitude of the reference's observable: what the metric's tolerance bounds."""
+    _, name = METRICS[metric]
+    traj = runs[ref]
+    return float(np.max(np.abs(traj.inputs[name] if name in traj.inputs and name not in traj
+                               else traj[name])))
+
+
 def _pair(ref: str, cand: str, cls: str, radius: float, closed: bool) -> list[Comparison]:
     tol = tolerances(radius)[cls]
     names = [m for m in METRICS if closed or m != "motor_torque_max_abs_Nm"]
-    return [Comparison(ref, cand, m, partial(_measure, m, ref, cand), tol[m]) for m in names]
+    return [Comparison(ref, cand, m, partial(_measure, m, ref, cand), tol[m],
+                       scale=partial(_scale, m, ref)) for m in names]
 
 
 def _excess_bound(ref: str, cand: str, closed: bool) -> Comparison:
