@@ -1,10 +1,13 @@
 """Command line: ``crossval report``, ``run``, ``sweep``, ``animate``, ``models`` and ``cache``.
 
 Exit status: 0 all judged cases pass, 1 some case fails its tolerance,
-2 bad input (unknown system or scenario, unusable MJCF, simulation error),
-3 the MJCF, or the run, is outside what the analytic model represents
-(a premise such as rolling without slip or the pendulum below horizontal is
-left), 4 an unexpected internal error (a bug: please report it with the traceback).
+2 bad input or an error of the environment, in one line (unknown system or
+scenario, unusable MJCF or input file, simulation error, a budget exceeded, a
+cache folder others may write, a worker killed, a full disk), 3 the MJCF, or
+the run, is outside what the analytic model represents (a premise such as
+rolling without slip or the pendulum below horizontal is left), 4 an unexpected
+internal error (a bug: please report it with the traceback), 128 + n a signal
+(130: Ctrl-C), even one that a library swallowed on the way.
 """
 from __future__ import annotations
 
@@ -184,12 +187,28 @@ def _main(argv: list[str], mark) -> int:
         if isinstance(exc, CacheFolderError):         # the cache folder: the user's to fix
             print(f"crossval: error: {exc}", file=sys.stderr)
             return 2
+        if _environment(exc):                         # a full disk, an I/O error, no memory
+            where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+            what = getattr(exc, "strerror", None) or "out of memory"
+            print(f"crossval: error: {where}{what} (an error of the system crossval runs on)",
+                  file=sys.stderr)
+            return 2
         import traceback
         traceback.print_exc()
         print("crossval: internal error (exit 4): the traceback above is a bug", file=sys.stderr)
         return 4
     finally:
         progress.close()
+
+
+def _environment(exc: BaseException) -> bool:
+    """An error of the machine, not of crossval: memory, or an OSError such as a full disk, an
+    I/O error or a permission a check could not foresee (a missing file is a bug: the input
+    checks name those)."""
+    import errno
+    return isinstance(exc, MemoryError) or (isinstance(exc, OSError) and exc.errno in {
+        errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EROFS, errno.EACCES, errno.EPERM,
+        errno.ENOMEM, errno.EMFILE, errno.ENFILE, errno.EFBIG, errno.ENAMETOOLONG})
 
 
 def _user_input(system, path: Path, scenario: str | None):

@@ -1029,3 +1029,38 @@ def test_nan_and_infinity_in_any_letter_case_are_caught_by_the_file_scan(cli, tm
     refused(cli(*RUN, "--model", bad), 2, bad,
             f"<body name='pendulum'><inertial> mass={value!r} holds a value that is not a finite "
             "number")
+
+
+def test_ctrl_c_while_a_user_function_hangs_in_a_worker_is_one_line_and_130(tmp_path):
+    """The workers ignore SIGINT (the parent stops them): no worker traceback is printed."""
+    f = tmp_path / "hanging_system.py"
+    f.write_text(HANGING)
+    child = subprocess.Popen([sys.executable, "-m", "crossval.cli", "--systems", str(f), "run",
+                              "hanging_turntable", "--jobs", "2", "--quiet"], cwd=tmp_path,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             start_new_session=True)
+    t0 = time.perf_counter()
+    while len(workers := _children(child.pid)) < 2:
+        assert child.poll() is None, child.communicate()
+        assert time.perf_counter() - t0 < 60, "no workers after 60 s"
+        time.sleep(0.05)
+    time.sleep(1.0)                              # the analytic side done, to_mujoco looping
+    os.killpg(child.pid, signal.SIGINT)         # Ctrl-C in a terminal: the whole group
+    r = _finish(child)
+    assert r.code == 130 and message(r.err) == "crossval: interrupted; nothing was written", r.err
+    time.sleep(0.5)
+    assert not any(_running(w) for w in workers)
+
+
+def test_a_full_disk_is_an_error_of_the_system_exit_2(cli, tmp_path, monkeypatch):
+    import errno
+
+    def full(path, data, mode):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+    monkeypatch.setattr(crossval.core.atomic, "replace_atomically", full)
+    cases = tmp_path / "cases.json"
+    r = cli(*RUN, "--json", cases, "--jobs", "1")
+    assert r.code == 2, r.err
+    assert message(r.err) == (f"crossval: error: {cases}: No space left on device (an error of the "
+                              "system crossval runs on)")
+    assert not cases.exists()
