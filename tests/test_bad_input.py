@@ -15,8 +15,13 @@ value the compiler refuses cannot be written), and rounds to 6 significant digit
 (the butterfly's plates then fail its 1e-9 m outline check). Those files are the
 bundled file with one attribute set through ``xml.etree`` (:func:`xml_variant`).
 Malformed XML and an ``<include>`` are written by hand. Reports and signals run in
-subprocesses (:func:`reports`, three report runs); the rest runs ``crossval.cli.main`` in
-this process. Whole file: ~30 s on two cores.
+subprocesses (:func:`reports`, three report runs); so do the cases about processes (a
+parent killed with ``kill -9``, a stale lock, a worker killed mid-sweep, a user's function
+that never returns, Ctrl-C while it hangs, FIFOs) and the interrupts sent at many points of
+a sweep, fork hooks included; the rest runs ``crossval.cli.main`` in this process. Also
+here: input files (rows after the end, a BOM, huge values, header-only, over-long fields),
+``--systems`` files and unique names, a sweep's inputs inside its output, budgets, physical
+plausibility and exit statuses. Whole file: ~80 s on two cores.
 """
 from __future__ import annotations
 
@@ -887,7 +892,7 @@ def test_an_interrupt_at_any_point_ends_with_130_and_leaves_the_previous_result(
 def test_a_sweep_whose_model_is_inside_its_output_folder_is_refused(cli, tmp_path, partial, where):
     d = partial.folder
     before = snapshot(d)
-    if where == "a-variant-of-the-sweep":       # the issue's case: it replaced that file
+    if where == "a-variant-of-the-sweep":       # a sweep's own variant as the base: it was replaced
         model, out, named = d / "variants" / "variant_0000.xml", d, "--model"
     elif where == "beside-in-out":
         out = tmp_path / "study"
@@ -974,10 +979,17 @@ def test_a_user_function_that_never_returns_is_stopped_by_the_side_timeout(tmp_p
     assert f"{f}:8)" in line and time.perf_counter() - t0 < 120
 
 
-@pytest.mark.parametrize("where", ["model", "include"])
+@pytest.mark.parametrize("where", ["model", "include", "device"])
 def test_a_fifo_as_model_or_include_is_refused_before_anything_reads_it(tmp_path, where):
     """A FIFO blocked for ever (a lookup read it before the regular-file check): a subprocess,
     so that a regression fails by its timeout instead of hanging the suite."""
+    if where == "device":
+        r = subprocess.run([sys.executable, "-m", "crossval.cli", *RUN, "--model", os.devnull],
+                           capture_output=True, text=True, timeout=60, cwd=tmp_path)
+        assert r.returncode == 2 and message(r.stderr) == (
+            f"crossval: error: {os.devnull}: is a character device, not a regular file: give the "
+            "MJCF file itself"), r.stderr
+        return
     fifo = tmp_path / "pipe.xml"
     os.mkfifo(fifo)
     model = fifo
