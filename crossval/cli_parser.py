@@ -95,7 +95,7 @@ def _run_parser(sub) -> None:
     q.add_argument("--input", type=Path, default=None, metavar="FILE.csv",
                    help="replace the scenario's input by your own: a header 'time,<actuator>,...', "
                         "each value held from its row's time to the next (times on multiples of "
-                        "the scenario's hold period; needs --scenario)")
+                        "the scenario's hold period, none after its end; needs --scenario)")
     q.add_argument("--quick", action="store_true",
                    help="the variant/sweep mode: fewer analytic sides (e.g. one formulation), "
                         "same thresholds")
