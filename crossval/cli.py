@@ -2,10 +2,13 @@
 and ``cache``.
 
 Exit status: 0 all judged cases pass, 1 some case fails its tolerance,
-2 bad input (unknown system or scenario, unusable MJCF, simulation error),
-3 the MJCF, or the run, is outside what the analytic model represents
-(a premise such as rolling without slip or the pendulum below horizontal is
-left), 4 an unexpected internal error (a bug: please report it with the traceback).
+2 bad input or an error of the environment, in one line (unknown system or
+scenario, unusable MJCF or input file, simulation error, a budget exceeded, a
+cache folder others may write, a worker killed, a full disk), 3 the MJCF, or
+the run, is outside what the analytic model represents (a premise such as
+rolling without slip or the pendulum below horizontal is left), 4 an unexpected
+internal error (a bug: please report it with the traceback), 128 + n a signal
+(130: Ctrl-C), even one that a library swallowed on the way.
 """
 from __future__ import annotations
 
@@ -151,19 +154,58 @@ def _load_system_files(argv: list[str]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line; returns the exit status (see the module docstring).
+
+    SIGINT, SIGTERM and SIGHUP are recorded by :mod:`crossval.core.interrupts` while it
+    runs: an interrupt that something swallowed still ends the run with 128 + its number.
+    """
+    from .core import interrupts
+
+    import os
+
+    from .core.budget import STEPS_VAR, TIMEOUT_VAR
+    from .core.mjcf import ALLOW_OUTSIDE
+
     argv = list(sys.argv[1:] if argv is None else argv)
+    mark = interrupts.begin()
+    saved = interrupts.install()
+    options = {v: os.environ.get(v) for v in (ALLOW_OUTSIDE, STEPS_VAR, TIMEOUT_VAR)}
+    try:
+        status = _main(argv, mark)
+        signum = interrupts.pending()
+    finally:
+        interrupts.restore(saved)
+        interrupts.end(mark)
+        for var, value in options.items():      # options passed to workers: not left behind
+            if value is None:
+                os.environ.pop(var, None)
+            else:
+                os.environ[var] = value
+    if signum is not None and status != 128 + signum:    # an interrupt something swallowed
+        print("crossval: interrupted (outputs are committed whole before an interrupt, or not at "
+              "all)", file=sys.stderr)
+        return 128 + signum
+    return status
+
+
+def _main(argv: list[str], mark) -> int:
+    from .core import interrupts
+
+    progress = _Progress(True)
     try:
         argv = _load_system_files(argv)
-    except CrossvalError as exc:
-        print(f"crossval: error: {exc}", file=sys.stderr)
-        return 2
-    args = build_parser().parse_args(argv)
-    progress = _Progress(getattr(args, "quiet", True))
-    if getattr(args, "allow_outside_files", False):
-        import os
-        from .core.mjcf import ALLOW_OUTSIDE
-        os.environ[ALLOW_OUTSIDE] = "1"
-    try:
+        args = build_parser().parse_args(argv)
+        progress = _Progress(getattr(args, "quiet", True))
+        if getattr(args, "allow_outside_files", False):
+            import os
+            from .core.mjcf import ALLOW_OUTSIDE
+            os.environ[ALLOW_OUTSIDE] = "1"
+        if hasattr(args, "max_steps"):
+            from .core.budget import set_from_options
+            set_from_options(args.max_steps, args.side_timeout)
+        if args.command != "models":            # the cache is checked before any work
+            from analytic.held.store import cache_dir
+            cache_dir()
         if args.command == "report":
             return _report(args, progress)
         if args.command == "sweep":
@@ -195,14 +237,26 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     except KeyboardInterrupt:
         progress.close()
-        print("crossval: interrupted; nothing was written", file=sys.stderr)
+        written = interrupts.committed_since(mark)     # an interrupt during a commit acts after it
+        print(f"crossval: interrupted after {written[-1]} was written whole" if written else
+              "crossval: interrupted; nothing was written", file=sys.stderr)
         return 130
     except CrossvalError as exc:
         progress.close()
         print(f"crossval: error: {exc}", file=sys.stderr)
         return 2
-    except Exception:
+    except Exception as exc:
         progress.close()
+        from analytic.held.private import CacheFolderError
+        if isinstance(exc, CacheFolderError):         # the cache folder: the user's to fix
+            print(f"crossval: error: {exc}", file=sys.stderr)
+            return 2
+        if _environment(exc):                         # a full disk, an I/O error, no memory
+            where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+            what = getattr(exc, "strerror", None) or "out of memory"
+            print(f"crossval: error: {where}{what} (an error of the system crossval runs on)",
+                  file=sys.stderr)
+            return 2
         import traceback
         traceback.print_exc()
         print("crossval: internal error (exit 4): the traceback above is a bug", file=sys.stderr)
@@ -211,16 +265,24 @@ def main(argv: list[str] | None = None) -> int:
         progress.close()
 
 
+def _environment(exc: BaseException) -> bool:
+    """An error of the machine, not of crossval: memory, or an OSError such as a full disk, an
+    I/O error or a permission a check could not foresee (a missing file is a bug: the input
+    checks name those)."""
+    import errno
+    return isinstance(exc, MemoryError) or (isinstance(exc, OSError) and exc.errno in {
+        errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EROFS, errno.EACCES, errno.EPERM,
+        errno.ENOMEM, errno.EMFILE, errno.ENFILE, errno.EFBIG, errno.ENAMETOOLONG})
+
+
 def _user_input(system, path: Path, scenario: str | None):
     """The ``law=`` hook for ``--input``: the file read and checked before any simulation."""
-    from .core.inputs import read_csv, with_input
+    from .core.inputs import UserInput
 
     if scenario is None:
         raise UsageError(f"--input {path}: name the scenario whose duration and hold period it "
                          "replaces (--scenario)")
-    columns, times, values, lines = read_csv(path)
-    return lambda sc: with_input(sc, times, values, columns, system.actuator_channels, str(path),
-                                 lines)
+    return UserInput.read(path, system.actuator_channels)
 
 
 def _jobs(args) -> int:
@@ -370,6 +432,8 @@ def _sweep(args, progress) -> int:
 
     system = get_system(args.system)
     axes = [parse_set(s) for s in args.sets]
+    if args.max_variants is not None and args.max_variants < 1:
+        raise UsageError(f"--max-variants must be at least 1, not {args.max_variants}")
     n = check_axes(axes, args.max_variants or MAX_VARIANTS)
     jobs = _jobs(args)
     if args.out is None:

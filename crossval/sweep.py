@@ -28,6 +28,7 @@ from __future__ import annotations
 import csv
 import itertools
 import json
+import os
 import re
 import tempfile
 import time
@@ -158,10 +159,15 @@ def label(axes: list[Axis], combo) -> str:
 
 def write_variant(spec: mujoco.MjSpec, path: Path, base: Path, what: str) -> None:
     """Compile (one-line error naming the variant) and write the variant's MJCF."""
+    from .core.modelcheck import check_plausible
     try:
-        spec.compile()
+        model = spec.compile()
     except ValueError as exc:
         raise ModelError(base, f"variant {what} does not compile: {' '.join(str(exc).split())}") from None
+    try:
+        check_plausible(model, None)
+    except ModelError as exc:
+        raise ModelError(base, f"variant {what} {exc.message}") from None
     path.write_text(spec_to_xml(spec, f"variant {what}"))
 
 
@@ -236,6 +242,7 @@ def run_sweep(system, base: Path, axes: list[Axis], scenario: str, out: Path, *,
               scheduler: str | None = None, progress=None, force: bool = False,
               max_variants: int = MAX_VARIANTS) -> list[dict]:
     """Check, run and write a sweep; return its rows (one per grid point, in grid order)."""
+    from .core.harness import check_budget
     from .core.outputs import OutputFolder
 
     if jobs < 1:
@@ -243,10 +250,12 @@ def run_sweep(system, base: Path, axes: list[Axis], scenario: str, out: Path, *,
     check_axes(axes, max_variants)
     client = _connect(scheduler) if scheduler else None
     try:
+        params = system.load(base)          # every file check first: MjSpec reads includes too
+        check_inputs_outside(Path(base), Path(out))
+        sc = system.scenarios(params, True)[scenario]
+        check_budget(system, [Path(base)], [sc])
         preflight(system, Path(base), axes)
         # derive and compile once in this process: the forked workers inherit it
-        params = system.load(base)
-        sc = system.scenarios(params, True)[scenario]
         system.prepare(params, system.sides(params, [Path(base)], sc, True))
         with OutputFolder(out, tool="crossval sweep", force=force) as folder:
             variants = folder.staging / "variants"
@@ -267,6 +276,19 @@ def run_sweep(system, base: Path, axes: list[Axis], scenario: str, out: Path, *,
         if client is not None:
             client.close()
     return rows
+
+
+def check_inputs_outside(base: Path, out: Path) -> None:
+    """Refuse a base MJCF (or a file it includes or reads) inside the output folder: the sweep
+    would write over its own input (``--model DIR/variants/variant_0000.xml --out DIR``)."""
+    from .core.modelfile import check_confined
+    target = Path(os.path.realpath(out))
+    for f in [base, *check_confined(base, allow_outside=True)]:
+        real = Path(os.path.realpath(f))
+        if real == target or target in real.parents:
+            what = f"--model {base}" + ("" if f == base else f": the file it reads, {f},")
+            raise SweepError(f"{what} is inside the output folder {out}: the sweep would write "
+                             "over its own input; copy it elsewhere or choose another --out")
 
 
 _ADDRESS = re.compile(r"^(tcp|tls|inproc|ucx|ws|wss)://[^\s/:]+(:\d+)?/?$")
@@ -300,11 +322,29 @@ def _execute(tasks, jobs, client, progress):
 
     from .core import scheduler
     count = iter(range(1, len(tasks) + 1))
-    done = scheduler.raise_failed(scheduler.execute(
+    done = scheduler.execute(
         [scheduler.Job(i, partial(_run_variant, t)) for i, t in enumerate(tasks)], jobs,
         (lambda key, value, s: progress(f"variant {next(count)}/{len(tasks)}")) if progress else None,
-        after_fork=_import_plots))
+        after_fork=_import_plots)
+    for i, value in done.items():            # a variant whose worker died: a row that says so
+        if isinstance(value, scheduler.Failed) and isinstance(value.error, CrossvalError):
+            done[i] = _failed_row(tasks[i], value.error)
+    scheduler.raise_failed(done)
     return [done[i] for i in range(len(tasks))]
+
+
+def _failed_row(task, exc: CrossvalError) -> tuple[dict, dict]:
+    """The row of a variant that did not return (its worker died): the error says how.
+
+    Its variant file, which the worker may have been writing, is removed: nothing half
+    written is committed. Its wall time is unknown (None).
+    """
+    folder, index = Path(task[4]), task[5]
+    name = f"variant_{index:04d}.xml"
+    (folder / name).unlink(missing_ok=True)
+    return {"variant": f"variants/{name}", "status": "error",
+            "error": f"{label(task[2], task[3])}: {exc.message}", "passed": False,
+            "wall_s": None}, {}
 
 
 def _import_plots() -> None:

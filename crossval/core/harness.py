@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from .contract import Checks, Comparison, Scenario, Side, System
-from .errors import UsageError
+from .errors import SimulationError, UsageError
 from . import scheduler
 from .records import CaseRecord, judge
 from .trajectory import Trajectory
@@ -101,7 +101,35 @@ def _jobs(index: int, tasks: list[tuple[str, Side]], rank: int = 0) -> list[sche
 
 
 def _call_side(side: Side, **needed):
-    return side.run(**needed)
+    """Run a side with MuJoCo's own warning print caught: a warning is one line of the error.
+
+    A twin checks MuJoCo's warning counters (:func:`crossval.core.mjcf.check_data`) and
+    names the warning in its error; the multi-line text MuJoCo would print is not shown.
+    A side that returns although MuJoCo warned is an error too.
+    """
+    import mujoco
+
+    from .modelfile import one_line
+    from .budget import side_clock
+    warned: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(warned.append)
+    try:
+        with side_clock(side.label):              # --side-timeout: a side that never returns
+            result = side.run(**needed)
+    finally:
+        mujoco.set_mju_user_warning(previous)
+    if warned:
+        raise SimulationError(None, f"{side.label}: MuJoCo warned: {one_line(warned[0])}")
+    return result
+
+
+def _blamed(run, blame, **needed):
+    """``run``, a twin under a user's input: its instability is reported as the input's."""
+    try:
+        return run(**needed)
+    except SimulationError as exc:
+        raise blame(exc) from None
 
 
 def judge_all(system: System, scenario: str, comparisons: list[Comparison],
@@ -116,8 +144,22 @@ def judge_all(system: System, scenario: str, comparisons: list[Comparison],
                     c.tolerance, wall, premise=c.premise)
         if rec.verdict == "outside" and c.locate is not None:
             rec = replace(rec, note=f"{rec.note}; left at {c.locate(runs)}")
-        out.append(rec)
+        out.append(_against_scale(rec, c, runs))
     return out
+
+
+def _against_scale(rec: CaseRecord, c: Comparison, runs) -> CaseRecord:
+    """A ``"max"`` record whose tolerance is not below the quantity it bounds fails, saying so:
+    no result could exceed it (a position figure divided by a tiny radius, an estimate that
+    blew up)."""
+    if c.scale is None or rec.bound != "max" or rec.tolerance is None:
+        return rec
+    scale = float(c.scale(runs))
+    if rec.tolerance < scale:
+        return rec
+    return replace(rec, passed=False, note=f"{rec.note}; the tolerance {rec.tolerance:.3g} is not "
+                   f"below the quantity it bounds ({scale:.3g}): a candidate that did nothing "
+                   "would pass, so it cannot")
 
 
 @dataclass
@@ -152,10 +194,30 @@ def plan(system: System, mjcfs: Sequence[str | Path] | None = None,
     chosen = select(system, params, scenarios, quick)
     if law is not None:
         chosen = [law(sc) for sc in chosen]
+    check_budget(system, paths, chosen)
     sides = {sc.name: system.sides(params, paths, sc, quick) for sc in chosen}
+    blame = getattr(law, "blame", None)          # a user's input file: its values are at fault
+    if blame is not None:
+        sides = {name: [replace(s, run=partial(_blamed, s.run, blame)) if s.kind == "mujoco" else s
+                        for s in group] for name, group in sides.items()}
     study_sides = system.studies(params, paths) if studies else []
     return Plan(system, paths, params, chosen, sides, study_sides, quick, checks, equations,
                 equation_states)
+
+
+def check_budget(system: System, paths: Sequence[Path], scenarios: Sequence[Scenario]) -> None:
+    """Refuse, before any simulation, a scenario whose twin needs more steps than the budget
+    (:func:`crossval.core.budget.check_steps`, ``--max-steps``)."""
+    from .budget import check_steps
+    from .errors import ModelError
+    from .mjcf import load_model
+    for path in paths:
+        try:
+            timestep = load_model(path).opt.timestep
+        except ModelError:          # not an MJCF MuJoCo compiles (a test's stand-in): periods only
+            timestep = None
+        for sc in scenarios:
+            check_steps(system.name, sc, timestep, path)
 
 
 def finish(p: Plan, done: dict[tuple[str, str], Any], checks: Checks | None = None,
