@@ -8,8 +8,9 @@ from setuptools import find_packages, setup
 
 setup(
     packages=find_packages(include=["analytic", "analytic.*", "crossval", "crossval.*"])
-    + ["crossval_models", "crossval_models.variants"],     # variants/ named too: no setuptools warning
+    + ["crossval_models", "crossval_models.variants",     # variants/ named too: no setuptools warning
+       "crossval.templates.robot"],                         # the skeleton of `crossval new`
     package_dir={"crossval_models": "models_xml"},
     package_data={"crossval_models": ["*.xml"], "crossval_models.variants": ["*.xml"],
-                  "crossval": ["templates/robot/*.tmpl"]},
+                  "crossval.templates.robot": ["*.tmpl"]},
 )

@@ -325,6 +325,21 @@ def _run(args, progress) -> int:
     return _status(records)
 
 
+def _equation_states(args) -> int:
+    """``report --equation-states``, else ``$CROSSVAL_EQUATION_STATES``, else 1000; at least 1."""
+    import os
+    value = args.equation_states
+    if value is None:
+        text = os.environ.get("CROSSVAL_EQUATION_STATES", "1000")
+        try:
+            value = int(text)
+        except ValueError:
+            raise UsageError(f"CROSSVAL_EQUATION_STATES={text!r}: not a whole number") from None
+    if value < 1:
+        raise UsageError(f"--equation-states must be at least 1, not {value}")
+    return value
+
+
 def _equations(args, progress) -> int:
     from .core.equations import check_equations
     from .core.equations.render import closing, table
@@ -362,7 +377,7 @@ def _report(args, progress) -> int:
     _check_out(args.out)
     log = None if args.quiet else (lambda m: print(m, file=sys.stderr))
     with OutputFolder(args.out, tool="crossval report", force=args.force) as out:
-        report = build(names, out.staging, jobs=jobs,
+        report = build(names, out.staging, jobs=jobs, equation_states=_equation_states(args),
                        variants=not args.system and not args.no_variants, progress=progress,
                        log=log, animations=args.animations)
         data = write(report, out.staging)

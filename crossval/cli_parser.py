@@ -106,6 +106,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the models_xml/variants section (it is skipped with --system too)")
     r.add_argument("--animations", action="store_true",
                    help="embed one short clip per system (the twin with its analytic ghost)")
+    r.add_argument("--equation-states", type=int, default=None, metavar="N",
+                   help="random states per model of the equation-level check (default 1000, "
+                        "or $CROSSVAL_EQUATION_STATES)")
     _shared(r, force=True)
     _run_parser(sub)
     _equations_parser(sub)

@@ -92,6 +92,8 @@ def summary(report: Report) -> dict:
         "headlines": [h.to_json() for s in report.sections for h in s.headlines],
         "cases": [c.to_json() for c in cases],
         "errata": [e.to_json() for s in report.sections for e in s.errata],
+        # the equation-level check of each system (the layout of `crossval equations --json`)
+        "equations": [s.equations.to_json() for s in report.sections if s.equations is not None],
     }
 
 
@@ -101,7 +103,7 @@ def _import_figures() -> None:
 
 
 def build(names, out_dir: Path, *, jobs: int, variants: bool, progress=None, log=None,
-          animations: bool = False) -> Report:
+          animations: bool = False, equation_states: int = 1000) -> Report:
     """Run the systems (and the variants) on one pool and assemble the report.
 
     Every simulation and check of every system and variant goes into one pool,
@@ -113,7 +115,8 @@ def build(names, out_dir: Path, *, jobs: int, variants: bool, progress=None, log
 
     start = time.perf_counter()
     systems = [get_system(name) for name in names]
-    plans = [plan(s, checks=True, studies=True, equations=True) for s in systems]
+    plans = [plan(s, checks=True, studies=True, equations=True, equation_states=equation_states)
+             for s in systems]
     planned = variant_plans() if variants else []
     plans += [e for _, e in planned if not isinstance(e, Outside)]
     sections: dict[int, Section] = {}

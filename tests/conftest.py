@@ -12,6 +12,9 @@ from pathlib import Path
 
 # MuJoCo reads MUJOCO_GL once, at its first import: headless rendering (animation tests)
 os.environ.setdefault("MUJOCO_GL", "egl")
+# the reports the tests build check the equations at 50 states per model (test_equations.py
+# checks every bundled model at 1,000; a report's own default is 1,000)
+os.environ.setdefault("CROSSVAL_EQUATION_STATES", "50")
 
 import matplotlib
 import mujoco

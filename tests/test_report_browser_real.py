@@ -67,7 +67,10 @@ def test_real_report_summary_keeps_its_keys_and_gains_headlines(real_report):
     assert {"mujoco_version", "numpy_version", "scipy_version", "python_version", "created", "wall_s",
             "passed", "systems", "cases", "errata", "headlines"} <= set(data)
     heads = {h["scenario"]: h for h in data["headlines"]}
-    assert set(heads) == {"open_loop", "closed_loop"}
+    assert set(heads) == {"open_loop", "closed_loop", "equations"}
+    eq = heads.pop("equations")            # the equation check's row: a ratio, over states not a run
+    assert eq["unit"] == "1" and eq["filter"] is None and eq["met"] and eq["margin"] <= 1
+    assert data["equations"][0]["system"] == "shell_pendulum" and data["equations"][0]["passed"]
     for h in heads.values():
         assert set(h) >= {"system", "scenario", "quantity", "value", "unit", "tolerance", "margin", "anchor",
                           "anchor_kind", "window_s", "duration_s", "filter"}

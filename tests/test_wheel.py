@@ -85,3 +85,15 @@ def test_wheel_runs_a_quick_case_outside_the_checkout(installed):
     where = subprocess.run([str(py), "-c", "import crossval; print(crossval.__file__)"], cwd=work,
                            capture_output=True, text=True).stdout
     assert where.startswith(str(site))
+
+
+def test_wheel_writes_a_skeleton_robot_that_runs(installed):
+    """``crossval new`` from the wheel, outside the checkout: the template ships with the
+    package, and the skeleton runs untouched."""
+    py, site, work = installed
+    out = _run(py, work, "new", "wheel_robot", "--out", "wheel_robot")
+    assert out.returncode == 0, out.stderr
+    assert (site / "crossval" / "templates" / "robot" / "NAME_system.py.tmpl").is_file()
+    run = _run(py, work / "wheel_robot", "--systems", "wheel_robot_system.py", "run",
+               "wheel_robot", "--jobs", "1", "--quiet")
+    assert run.returncode == 0, run.stdout + run.stderr

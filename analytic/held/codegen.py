@@ -40,6 +40,8 @@ def load_rhs(entry: CacheEntry):
     The module is registered in ``sys.modules`` under its file stem (the key
     makes it unique), so loading the same entry twice is free.
     """
+    import numba                      # the generated module is numba code: loading imports it
+
     name = entry.path.stem
     mod = sys.modules.get(name)
     if mod is None or getattr(mod, "__file__", None) != str(entry.path):
