@@ -160,7 +160,10 @@ class ModelSystem(System):
             self.validate(model, Path(mjcf))
         for sc in self.scenario_list:
             steps_per_period(sc.hold_period, model.opt.timestep, mjcf)
-        return tuple(read_field(model, Path(mjcf), self.parameters[n]) for n in self.model.param_names)
+        params = tuple(read_field(model, Path(mjcf), self.parameters[n]) for n in self.model.param_names)
+        from .api_inputs import check_observers
+        check_observers(self, model, Path(mjcf), params)
+        return params
 
     # -- scenarios and sides --------------------------------------------------------------
     def scenarios(self, params, quick: bool = False):

@@ -97,3 +97,31 @@ def wiring(system: str, model_inputs: Sequence[str], inputs: Mapping[str, str], 
         except ValueError as exc:
             raise UsageError(f"{system}/{where}: the model needs its inputs' rates, and {exc}") from None
     return w
+
+
+def check_observers(system, model, path, params) -> None:
+    """Refuse a mis-wired system before any run: every tolerance needs its observable on both
+    sides, with one shape (evaluated once, at the first scenario's initial state)."""
+    import mujoco
+
+    from .core.errors import ModelError
+    if not system.scenario_list:
+        return
+    sc = system.scenario_list[0]
+    x0 = system.initial_state(sc)
+    u0 = np.zeros(len(system.model.input_names))
+    p = np.asarray(params, float)
+    seen = dict(system.observe_model(0.0, x0, u0, p))
+    data = mujoco.MjData(model)
+    system.to_mujoco(model, data, 0.0, x0, u0, p)
+    mujoco.mj_forward(model, data)
+    twin = dict(system.observe_mujoco(model, data))
+    for obs in system.tolerances:
+        for side, values in (("observe_model", seen), ("observe_mujoco", twin)):
+            if obs not in values:
+                raise ModelError(path, f"{system.name}: a tolerance is given for {obs!r}, but "
+                                 f"{side} returns {sorted(values)}")
+        a, b = np.shape(seen[obs]), np.shape(twin[obs])
+        if a != b:
+            raise ModelError(path, f"{system.name}: observable {obs!r} has shape {a} from "
+                             f"observe_model and {b} from observe_mujoco")

@@ -243,10 +243,13 @@ def _main(argv: list[str], mark) -> int:
         return 130
     except CrossvalError as exc:
         progress.close()
-        print(f"crossval: error: {exc}", file=sys.stderr)
-        return 2
+        return _error(exc, "--debug" in argv)
     except Exception as exc:
         progress.close()
+        from .core.usercode import UserCodeError, blame
+        blamed = blame(exc)
+        if isinstance(blamed, UserCodeError):         # raised in the user's own code
+            return _error(blamed, "--debug" in argv)
         from analytic.held.private import CacheFolderError
         if isinstance(exc, CacheFolderError):         # the cache folder: the user's to fix
             print(f"crossval: error: {exc}", file=sys.stderr)
@@ -258,11 +261,22 @@ def _main(argv: list[str], mark) -> int:
                   file=sys.stderr)
             return 2
         import traceback
-        traceback.print_exc()
+        worker = getattr(exc, "crossval_traceback", None)     # a worker's frames, if it ran there
+        print(worker, file=sys.stderr, end="") if worker else traceback.print_exc()
         print("crossval: internal error (exit 4): the traceback above is a bug", file=sys.stderr)
         return 4
     finally:
         progress.close()
+
+
+def _error(exc: BaseException, debug: bool) -> int:
+    """A user's error: one line (and, for an error in the user's code with ``--debug``, its
+    traceback first); exit status 2."""
+    details = getattr(exc, "details", "")
+    if debug and details:
+        print(details, file=sys.stderr, end="")
+    print(f"crossval: error: {exc}", file=sys.stderr)
+    return 2
 
 
 def _environment(exc: BaseException) -> bool:

@@ -93,6 +93,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="import your own system from FILE.py first (repeatable; before the command): "
                         "it registers with crossval.systems.register and is then named like the "
                         "bundled ones")
+    p.add_argument("--debug", action="store_true",
+                   help="an error in your own code (a --systems file, its to_mujoco, observers, "
+                        "premises...) prints its full traceback, not only the line naming it")
     _with_scenarios(p)
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("report", help="write summary.json, report.md, index.html and figures",

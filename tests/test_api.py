@@ -145,3 +145,62 @@ def test_a_skeleton_robot_runs_untouched(tmp_path):
     again = subprocess.run([sys.executable, "-m", "crossval.cli", "new", "my_robot", "--out",
                             str(folder)], capture_output=True, text=True)
     assert again.returncode == 2 and "not an empty folder" in again.stderr
+
+
+def test_systems_that_cannot_be_told_apart_are_refused_by_recognition(tmp_path):
+    """Two systems with the same required names: a file of theirs is refused, with the fix
+    (required_names) named; one requiring a name more is chosen."""
+    from dataclasses import replace
+
+    from crossval.core.errors import ModelError
+    from crossval.systems import recognise
+    register(cart_pole.two_input_system("two_same_a", LAW))
+    register(cart_pole.two_input_system("two_same_b", LAW))
+    with pytest.raises(ModelError, match="matches several systems.*give one of them required_names"):
+        recognise(cart_pole.MJCF_TWO)
+    register(replace(cart_pole.two_input_system("two_same_c", LAW),
+                     required_names={"actuator": ("push", "twist", "dummy")}))
+    assert recognise(cart_pole.MJCF_TWO) == "two_same_c"
+
+
+def _user_file(tmp_path, body: str) -> Path:
+    f = tmp_path / "user_robot.py"
+    f.write_text("import sys\nsys.path.insert(0, %r)\nimport cart_pole\nfrom dataclasses import "
+                 "replace\nfrom crossval.api import Tolerance, register\n" % str(Path(__file__).parent)
+                 + body)
+    return f
+
+
+def _cli(*args):
+    import subprocess
+    return subprocess.run([sys.executable, "-m", "crossval.cli", *args], capture_output=True,
+                          text=True)
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_an_error_in_the_users_code_is_the_users(tmp_path, jobs):
+    """A to_mujoco that raises half-way: exit 2, one line naming the user's file, line and the
+    exception (any --jobs); --debug prints the traceback too."""
+    f = _user_file(tmp_path, "def to_mujoco(model, data, t, x, u, p):\n"
+                             "    if x[0] > 1e-4:\n        raise ZeroDivisionError('oops')\n"
+                             "    cart_pole.to_mujoco(model, data, t, x, u, p)\n"
+                             "SYSTEM = register(replace(cart_pole.system('user_err', cart_pole.hand()),"
+                             " to_mujoco=to_mujoco))\n")
+    out = _cli("--systems", str(f), "equations", "user_err", "--states", "10", "--jobs", jobs)
+    assert out.returncode == 2, out.stderr
+    line = out.stderr.strip().splitlines()
+    assert len(line) == 1 and f"{f}, line 8, in to_mujoco: ZeroDivisionError: oops" in line[0]
+    debug = _cli("--debug", "--systems", str(f), "equations", "user_err", "--states", "10",
+                 "--jobs", jobs)
+    assert debug.returncode == 2 and "Traceback" in debug.stderr and "raise ZeroDivisionError" in debug.stderr
+
+
+def test_a_mis_wired_system_is_refused_before_any_run(tmp_path):
+    f = _user_file(tmp_path, "SYSTEM = register(replace(cart_pole.system('user_tol', cart_pole.hand()),"
+                             " tolerances={'y': Tolerance(1e-6, 'no such observable')}))\n")
+    out = _cli("--systems", str(f), "run", "user_tol")
+    assert out.returncode == 2 and "a tolerance is given for 'y', but observe_model returns ['x']" in out.stderr
+    g = _user_file(tmp_path, "SYSTEM = register(replace(cart_pole.system('user_shape', cart_pole.hand()),"
+                             " observe_model=lambda t, x, u, p: {'x': x[:2]}))\n")
+    out = _cli("--systems", str(g), "run", "user_shape")
+    assert out.returncode == 2 and "has shape (2,) from observe_model and () from observe_mujoco" in out.stderr

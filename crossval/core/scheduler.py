@@ -115,7 +115,8 @@ def _work(index: int, needed: dict, table: list | None = None) -> tuple[Any, flo
     try:
         value = (_JOBS if table is None else table)[index].fn(**needed)
     except Exception as exc:             # noqa: BLE001 - returned to the caller, who decides
-        value = Failed(exc)
+        from .usercode import blame      # here, where the frames are: the user's or the tool's
+        value = Failed(blame(exc))
     return value, time.perf_counter() - start
 
 

@@ -27,6 +27,8 @@ def register(system: System) -> System:
     Names are unique: a name that is a bundled system's, an installed entry point's or
     another registered system's is refused (UsageError), so that no run can print one
     system's results under another's name. Registering the same object again is a no-op.
+    Two systems may share a mechanism (a correct and a wrong model of one MJCF); their files
+    are told apart by ``required_names`` (:func:`recognise`).
     """
     if not isinstance(system, System):
         raise TypeError(f"{system!r} is not a crossval System")
