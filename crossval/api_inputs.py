@@ -9,6 +9,7 @@ held_rates`).  Every mismatch is refused before any run, with both lists named.
 from __future__ import annotations
 
 import re
+import warnings
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
@@ -101,7 +102,9 @@ def wiring(system: str, model_inputs: Sequence[str], inputs: Mapping[str, str], 
 
 def check_observers(system, model, path, params) -> None:
     """Refuse a mis-wired system before any run: every tolerance needs its observable on both
-    sides, with one shape (evaluated once, at the first scenario's initial state)."""
+    sides, with one shape (observe_model at the first scenario's initial state, observe_mujoco
+    at the model's reference configuration; to_mujoco is left to the sides, where the
+    workers, the budget and Ctrl-C govern it)."""
     import mujoco
 
     from .core.errors import ModelError
@@ -111,11 +114,14 @@ def check_observers(system, model, path, params) -> None:
     x0 = system.initial_state(sc)
     u0 = np.zeros(len(system.model.input_names))
     p = np.asarray(params, float)
-    seen = dict(system.observe_model(0.0, x0, u0, p))
-    data = mujoco.MjData(model)
-    system.to_mujoco(model, data, 0.0, x0, u0, p)
-    mujoco.mj_forward(model, data)
-    twin = dict(system.observe_mujoco(model, data))
+    from .core.budget import side_clock
+    with side_clock(f"{system.name}: its observers, checked at load"), \
+            np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")          # only names and shapes are read here
+        seen = dict(system.observe_model(0.0, x0, u0, p))
+        data = mujoco.MjData(model)
+        mujoco.mj_forward(model, data)
+        twin = dict(system.observe_mujoco(model, data))
     for obs in system.tolerances:
         for side, values in (("observe_model", seen), ("observe_mujoco", twin)):
             if obs not in values:

@@ -20,6 +20,8 @@ from pathlib import Path
 from .core.errors import CrossvalError, OutsideAnalyticModel, UsageError
 from .core.parallel import default_jobs
 from .cli_parser import build_parser
+from .cli_texts import closing as _closing, headline_block as _headline_block
+from .cli_texts import parameters_line as _parameters_line, table as _table
 from .systems import get_system
 from .systems import names as names_all
 
@@ -54,70 +56,6 @@ class _Progress:
         if self.bar is not None:
             self.bar.close()
             self.bar = None
-
-
-def _table(records) -> str:
-    from .core.report_model import metric_unit
-    rows = [("scenario", "reference", "candidate", "metric", "value", "unit", "tolerance", "verdict")]
-    for r in records:
-        tol = "-" if r.tolerance is None else ("≥" if r.bound == "min" else "≤") + f"{r.tolerance:.3g}"
-        verdict = {"ok": "ok", "fail": "FAIL", "info": "-", "outside": "OUTSIDE"}[r.verdict]
-        rows.append((r.scenario, r.reference, r.candidate, r.metric, f"{r.value:.3e}", metric_unit(r.metric),
-                     tol, verdict))
-    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
-    return "\n".join("  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in rows)
-
-
-def _headline_block(system, result) -> str:
-    """The headlines of the scenarios that ran: whole run, raw, against their anchors."""
-    heads = system.section(result).headlines
-    if not heads:
-        return ""
-    lines = ["headlines (each scenario's whole run, raw signal, against its anchor):"]
-    for h in heads:
-        unit = " (a ratio)" if h.unit == "1" else f" {h.unit}"
-        against = (f"margin {h.margin:.3g}, {'meets' if h.met else 'MISSES'} {h.anchor} ({h.anchor_kind})"
-                   if h.margin is not None else f"{h.anchor} ({h.anchor_kind})")
-        lines.append(f"  {h.scenario}: {h.quantity} = {h.value:.3g}{unit}; {against}")
-    return "\n".join(lines)
-
-
-def _parameters_line(system, path, params) -> str:
-    """What was read from ``path``: every number of the analytic model's parameters."""
-    import dataclasses
-    import numpy as np
-    if dataclasses.is_dataclass(params):
-        items = [(f.name, getattr(params, f.name)) for f in dataclasses.fields(params)]
-    else:
-        names = getattr(getattr(system, "model", None), "param_names", None) or [
-            f"p{i}" for i in range(len(np.atleast_1d(params)))]
-        items = list(zip(names, np.atleast_1d(params)))
-
-    def show(v):
-        if isinstance(v, (bool, str)) or v is None:
-            return None
-        if isinstance(v, (int, float, np.floating, np.integer)):
-            return f"{float(v):.6g}"
-        try:
-            a = np.asarray(v, dtype=float)
-        except (TypeError, ValueError):
-            return None
-        return "(" + ", ".join(f"{x:.6g}" for x in a.ravel()) + ")" if 0 < a.size <= 9 else None
-    shown = [f"{k} = {t}" for k, v in items if (t := show(v)) is not None]
-    return f"parameters read from {path}: " + ", ".join(shown)
-
-
-def _closing(cases) -> str:
-    """``12 ok, 3 informational, 0 fail, 1 outside (1 as expected) of 16 cases``: every verdict apart.
-
-    ``cases`` are records or their JSON dictionaries.
-    """
-    get = (lambda c, k: c[k]) if cases and isinstance(cases[0], dict) else getattr  # noqa: E731
-    verdicts = [get(c, "verdict") for c in cases]
-    expected = sum(get(c, "verdict") == "outside" and get(c, "expected") for c in cases)
-    out = (f"{verdicts.count('ok')} ok, {verdicts.count('info')} informational, {verdicts.count('fail')} fail, "
-           f"{verdicts.count('outside')} outside")
-    return out + (f" ({expected} as expected)" if expected else "") + f" of {len(cases)} cases"
 
 
 def _check_out(out: Path) -> None:
@@ -218,14 +156,11 @@ def _main(argv: list[str], mark) -> int:
             from . import cache_command
             return cache_command.run(args)
         if args.command == "equations":
-            return _equations(args, progress)
+            from .cli_equations import equations
+            return equations(args, progress)
         if args.command == "new":
-            from .new_robot import new
-            out = args.out if args.out is not None else Path(args.name)
-            written = new(args.name, out)
-            print(f"wrote {len(written)} files into {out}: " + ", ".join(p.name for p in written))
-            print(f"next: cd {out} && crossval --systems {args.name}_system.py run {args.name}")
-            return 0
+            from .cli_equations import new
+            return new(args)
         return _run(args, progress)
     except OutsideAnalyticModel as exc:
         progress.close()
@@ -246,10 +181,6 @@ def _main(argv: list[str], mark) -> int:
         return _error(exc, "--debug" in argv)
     except Exception as exc:
         progress.close()
-        from .core.usercode import UserCodeError, blame
-        blamed = blame(exc)
-        if isinstance(blamed, UserCodeError):         # raised in the user's own code
-            return _error(blamed, "--debug" in argv)
         from analytic.held.private import CacheFolderError
         if isinstance(exc, CacheFolderError):         # the cache folder: the user's to fix
             print(f"crossval: error: {exc}", file=sys.stderr)
@@ -260,6 +191,10 @@ def _main(argv: list[str], mark) -> int:
             print(f"crossval: error: {where}{what} (an error of the system crossval runs on)",
                   file=sys.stderr)
             return 2
+        from .core.usercode import as_user_error
+        user = as_user_error(exc)
+        if user is not None:                          # raised in the user's own code
+            return _error(user, "--debug" in argv)
         import traceback
         worker = getattr(exc, "crossval_traceback", None)     # a worker's frames, if it ran there
         print(worker, file=sys.stderr, end="") if worker else traceback.print_exc()
@@ -339,48 +274,6 @@ def _run(args, progress) -> int:
     return _status(records)
 
 
-def _equation_states(args) -> int:
-    """``report --equation-states``, else ``$CROSSVAL_EQUATION_STATES``, else 1000; at least 1."""
-    import os
-    value = args.equation_states
-    if value is None:
-        text = os.environ.get("CROSSVAL_EQUATION_STATES", "1000")
-        try:
-            value = int(text)
-        except ValueError:
-            raise UsageError(f"CROSSVAL_EQUATION_STATES={text!r}: not a whole number") from None
-    if value < 1:
-        raise UsageError(f"--equation-states must be at least 1, not {value}")
-    return value
-
-
-def _equations(args, progress) -> int:
-    from .core.equations import check_equations
-    from .core.equations.render import closing, table
-    from .core.harness import load
-
-    if args.states < 1 or args.along < 0:
-        raise UsageError("--states must be at least 1 and --along at least 0")
-    system = get_system(args.system)
-    jobs = _jobs(args)
-    if args.json:
-        from .core.atomic import check_writable_file
-        check_writable_file(args.json)
-    paths, params = load(system, args.model)
-    report = check_equations(system, params, paths, states=args.states, along=args.along,
-                             seed=args.seed, jobs=jobs, progress=progress)
-    progress.close()
-    if report is None:
-        raise UsageError(f"system {system.name} has no equation-level check (its analytic "
-                         "model gives no equations of motion with a state map into MuJoCo)")
-    print(table(report, quiet=args.quiet))
-    print(closing(report))
-    if args.json:
-        from .core.atomic import atomic_write_text
-        atomic_write_text(args.json, json.dumps(report.to_json(), indent=1))
-    return 0 if report.passed else 1
-
-
 def _report(args, progress) -> int:
     from .report import build, write
 
@@ -391,7 +284,8 @@ def _report(args, progress) -> int:
     _check_out(args.out)
     log = None if args.quiet else (lambda m: print(m, file=sys.stderr))
     with OutputFolder(args.out, tool="crossval report", force=args.force) as out:
-        report = build(names, out.staging, jobs=jobs, equation_states=_equation_states(args),
+        from .cli_equations import equation_states
+        report = build(names, out.staging, jobs=jobs, equation_states=equation_states(args),
                        variants=not args.system and not args.no_variants, progress=progress,
                        log=log, animations=args.animations)
         data = write(report, out.staging)

@@ -18,6 +18,7 @@ from .contract import Checks, Comparison, Scenario, Side, System
 from .errors import SimulationError, UsageError
 from . import scheduler
 from .records import CaseRecord, judge
+from .finisher import Finisher
 from .trajectory import Trajectory
 
 
@@ -310,7 +311,8 @@ def run_many(plans: Sequence[Plan], jobs: int = 1,
             mine.append(scheduler.Job((i, "__checks__", ""), partial(
                 p.system.checks, p.params, p.paths, p.quick), 1.0, rank=rank))
         if p.equations:
-            mine.append(_equations_job(i, p, rank))
+            from .equations.planned import equations_job
+            mine.append(equations_job(i, p, rank))
         jobs_list += mine
         left[i] = len(mine)
     seconds = dict.fromkeys(range(len(plans)), 0.0)
@@ -325,7 +327,7 @@ def run_many(plans: Sequence[Plan], jobs: int = 1,
     # judging and on_result (figures) run beside the scheduler's loop when there is a pool,
     # so that the workers are kept busy meanwhile; the plan that completes last is finished
     # here after the pool, when this process is single-threaded again (on_result may fork)
-    finisher = _Finisher(complete) if jobs > 1 else None
+    finisher = Finisher(complete) if jobs > 1 else None
     last: list[int] = []
 
     def done_one(key, value, s):
@@ -358,60 +360,6 @@ def run_many(plans: Sequence[Plan], jobs: int = 1,
     for i in last:
         complete(i, collected.pop(i))
     return results
-
-
-def _equations_job(i: int, p: Plan, rank: int) -> scheduler.Job:
-    """The equation-level check of plan ``i``, after the reference sides it takes states from."""
-    ref = p.system.equations_reference
-    needs = tuple((sc.name, (i, sc.name, ref)) for sc in p.scenarios
-                  if any(s.label == ref for s in p.sides[sc.name]))
-    return scheduler.Job((i, "__equations__", ""), partial(_check_equations, p), 10.0, needs, rank)
-
-
-def _check_equations(p: Plan, **refs):
-    from .equations import check_equations
-    return check_equations(p.system, p.params, p.paths, states=p.equation_states, refs=refs)
-
-
-class _Finisher:
-    """One background thread that calls ``fn(*args)`` for each :meth:`put`, in order.
-
-    The thread starts at the first :meth:`put`, i.e. after the pool has forked its
-    workers (the scheduler forks them all at its first submission, and not again);
-    :meth:`close` waits for it and re-raises the first exception ``fn`` raised.
-    """
-
-    def __init__(self, fn):
-        import queue
-        self._fn, self._queue, self._error, self._thread = fn, queue.Queue(), None, None
-        self._cancelled = False
-
-    def _loop(self):
-        while True:
-            item = self._queue.get()
-            if item is None:
-                return
-            if self._error is None and not self._cancelled:
-                try:
-                    self._fn(*item)
-                except BaseException as exc:       # noqa: BLE001 - re-raised by close()
-                    self._error = exc
-
-    def put(self, *args):
-        if self._thread is None:
-            import threading
-            self._thread = threading.Thread(target=self._loop, name="crossval-finisher", daemon=True)
-            self._thread.start()
-        self._queue.put(args)
-
-    def close(self, cancel: bool = False):
-        """Wait for the thread; ``cancel``: skip what is still queued and raise nothing."""
-        self._cancelled = cancel
-        if self._thread is not None:
-            self._queue.put(None)
-            self._thread.join()
-        if self._error is not None and not cancel:
-            raise self._error
 
 
 def _complete(p: Plan, done: dict, seconds: float, jobs: int) -> RunResult | BaseException:

@@ -2,11 +2,13 @@
 
 A user's system file (``--systems FILE.py``) and what it imports run inside the harness:
 ``to_mujoco``, the observers, premises, a closed form, a ``validate``, a derivation.  An
-exception raised there is the user's to fix, not a bug of the tool: :func:`blame` turns it
-into a :class:`UserCodeError` (exit status 2) whose one line names the user's file, line and
-function and the exception, keeping the full traceback for ``--debug``.  It runs where the
-exception is raised (a worker process included, so the frames are still there) and the
-result crosses the process boundary whole.
+exception raised there is the user's to fix, not a bug of the tool.  :func:`blame` runs where
+the exception is raised (a worker process included, so the frames are still there): it keeps
+the exception as it is (a caller of the API catches what its code raised) and attaches the
+user's frame and the traceback text, which cross the process boundary with it.  The command
+line then shows it as a :class:`UserCodeError` (:func:`as_user_error`): one line naming the
+user's file, line and function and the exception, exit status 2, the traceback for
+``--debug``.
 
 "User code" is any file outside this project's packages, the Python installation (its
 standard library and site-packages) and the derivation cache (generated code).  An exception
@@ -65,20 +67,29 @@ def is_user_file(filename: str) -> bool:
 
 
 def blame(exc: BaseException) -> BaseException:
-    """``exc`` as the user's (a :class:`UserCodeError`) if it was raised in user code;
-    otherwise ``exc`` itself, its traceback kept as text in ``crossval_traceback``."""
-    if isinstance(exc, (CrossvalError, KeyboardInterrupt, SystemExit)):
+    """``exc`` itself, with ``crossval_user`` (``"file, line N, in func"`` of the innermost
+    frame in user code, or None) and ``crossval_traceback`` (its traceback text) attached,
+    unless it already has them (blamed where it was raised)."""
+    if isinstance(exc, (CrossvalError, KeyboardInterrupt, SystemExit)) or \
+            getattr(exc, "crossval_traceback", None) is not None:
         return exc
-    frames = traceback.extract_tb(exc.__traceback__)
-    user = [f for f in frames if is_user_file(f.filename)]
-    text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
-    if not user:
-        try:
-            exc.crossval_traceback = text
-        except AttributeError:            # an exception type with __slots__: nothing to keep
-            pass
-        return exc
-    f = user[-1]
+    user = [f for f in traceback.extract_tb(exc.__traceback__) if is_user_file(f.filename)]
+    try:
+        exc.crossval_user = (f"{user[-1].filename}, line {user[-1].lineno}, in {user[-1].name}"
+                             if user else None)
+        exc.crossval_traceback = "".join(
+            traceback.format_exception(type(exc), exc, exc.__traceback__))
+    except AttributeError:                # an exception type with __slots__: nothing kept
+        pass
+    return exc
+
+
+def as_user_error(exc: BaseException) -> UserCodeError | None:
+    """The :class:`UserCodeError` of an exception raised in user code (None if it was not)."""
+    blame(exc)
+    where = getattr(exc, "crossval_user", None)
+    if not where:
+        return None
     what = " ".join(f"{type(exc).__name__}: {exc}".split())
-    return UserCodeError(f"{f.filename}, line {f.lineno}, in {f.name}: {what} (an error in your "
-                         "code; --debug prints its traceback)", text)
+    return UserCodeError(f"{where}: {what} (an error in your code; --debug prints its traceback)",
+                         getattr(exc, "crossval_traceback", ""))
