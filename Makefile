@@ -25,10 +25,11 @@ report: $(STAMP)
 	test $$status -eq 0 -o $$status -eq 1
 
 # the browser test renders index.html in headless Chromium (Debian's package; installed here
-# where it is missing, so a clean machine and CI need nothing by hand)
+# where it is missing, so a clean machine and CI need nothing by hand); -n 2: one pytest worker
+# a core (pytest-xdist): 4.5 min wall here for 8.3 min of CPU
 test: $(STAMP)
 	bash .ci/install-chromium
-	$(PY) -m pytest tests $(EXAMPLE) --crossval-variants $(EXAMPLE)/variants
+	$(PY) -m pytest tests $(EXAMPLE) --crossval-variants $(EXAMPLE)/variants -n 2
 
 bench: $(STAMP)
 	$(PY) benchmarks/run_all.py

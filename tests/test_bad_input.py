@@ -388,7 +388,7 @@ def test_input_value_that_overflows_the_twin_is_named_by_row_and_column(cli, tmp
 def test_input_that_is_a_fifo_is_refused_without_reading_it(cli, tmp_path):
     f = tmp_path / "input.csv"
     os.mkfifo(f)
-    refused(cli(*RUN, "--input", f), 2, f, "is not a regular file")
+    refused(cli(*RUN, "--input", f), 2, f, "is a FIFO (named pipe), not a regular file")
 
 
 # ------------------------------------------- one diagnosis for every system: contact time constant
@@ -1052,13 +1052,18 @@ def test_ctrl_c_while_a_user_function_hangs_in_a_worker_is_one_line_and_130(tmp_
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                              start_new_session=True)
     t0 = time.perf_counter()
-    while len(workers := _children(child.pid)) < 2:
-        assert child.poll() is None, child.communicate()
-        assert time.perf_counter() - t0 < 60, "no workers after 60 s"
-        time.sleep(0.05)
-    time.sleep(1.0)                              # the analytic side done, to_mujoco looping
-    os.killpg(child.pid, signal.SIGINT)         # Ctrl-C in a terminal: the whole group
-    r = _finish(child)
+    try:
+        while len(workers := _children(child.pid)) < 2:
+            assert child.poll() is None, child.communicate()
+            assert time.perf_counter() - t0 < 60, "no workers after 60 s"
+            time.sleep(0.05)
+        time.sleep(1.0)                          # the analytic side done, to_mujoco looping
+        os.killpg(child.pid, signal.SIGINT)     # Ctrl-C in a terminal: the whole group
+        r = _finish(child)
+    finally:                                     # a failure here leaves no spinning process
+        if child.poll() is None:
+            os.killpg(child.pid, signal.SIGKILL)
+            child.wait()
     assert r.code == 130 and message(r.err) == "crossval: interrupted; nothing was written", r.err
     time.sleep(0.5)
     assert not any(_running(w) for w in workers)

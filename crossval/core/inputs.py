@@ -17,8 +17,6 @@ input's largest value, by row and column (:class:`UserInput`).
 from __future__ import annotations
 
 import csv
-import os
-import stat
 from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
@@ -28,6 +26,7 @@ import numpy as np
 
 from .contract import Scenario
 from .errors import SimulationError, UsageError
+from .modelfile import not_a_file
 from .signals import Held
 
 #: the largest input magnitude accepted, in the channel's SI unit: far beyond any robot's
@@ -79,13 +78,7 @@ def read_csv(path: str | Path) -> tuple[list[str], np.ndarray, np.ndarray, list[
     Errors are UsageErrors naming the file and the line (the header is line 1).
     """
     path = Path(path)
-    try:
-        mode = os.stat(path).st_mode
-    except OSError:
-        mode = None
-    if mode is None or not stat.S_ISREG(mode):
-        what = ("file not found" if mode is None else "is a directory" if stat.S_ISDIR(mode)
-                else "is not a regular file (a FIFO or a device is never read)")
+    if (what := not_a_file(path)) is not None:
         raise UsageError(f"{path}: {what}")
     try:
         with open(path, newline="", encoding="utf-8-sig") as fh:

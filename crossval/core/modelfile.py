@@ -149,6 +149,22 @@ _SPECIAL = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character 
             (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
 
 
+def not_a_file(path: str | os.PathLike) -> str | None:
+    """None for a regular file; otherwise what ``path`` is instead ("file not found", "is a
+    folder", "is a FIFO (named pipe), not a regular file", ...), for a one-line refusal that
+    never opens it (reading a FIFO or a device could block for ever)."""
+    try:
+        mode = os.stat(path).st_mode
+    except (OSError, ValueError):
+        return "file not found"
+    if stat.S_ISDIR(mode):
+        return "is a folder, not a file"
+    if not stat.S_ISREG(mode):
+        kind = next((k for test, k in _SPECIAL if test(mode)), "special")
+        return f"is {kind}, not a regular file"
+    return None
+
+
 def _is_file(model: Path, what: str, path: Path) -> bool:
     """Whether ``path`` is a regular file; ModelError if it is a FIFO, device or socket (reading
     one could block for ever), so that nothing ever opens it."""

@@ -54,22 +54,15 @@ def load_file(path) -> None:
     naming the file and the line (exit status 2), not a traceback.
     """
     import importlib.util
-    import os
-    import stat
     import sys
     import traceback
     from pathlib import Path
 
     from crossval.core.errors import CrossvalError
+    from crossval.core.modelfile import not_a_file
 
     path = Path(path).resolve()
-    try:
-        mode = os.stat(path).st_mode
-    except OSError:
-        mode = None
-    if mode is None or not stat.S_ISREG(mode):
-        what = ("file not found" if mode is None else "is a directory" if stat.S_ISDIR(mode)
-                else "is not a regular file")
+    if (what := not_a_file(path)) is not None:
         raise UsageError(f"--systems {path}: {what}")
     known = sys.modules.get(path.stem)
     if known is not None and getattr(known, "__file__", None) and Path(known.__file__).resolve() == path:
