@@ -40,8 +40,7 @@ import numpy as np
 from analytic.mechanics import MechanicsModel
 from analytic.zoh import Adaptive, IntegrationError, integrate_held
 
-from .core.contract import (AnimationSpec, Checks, Comparison, Scenario, SectionText, Side,
-                            System)
+from .core.contract import Checks, Comparison, Scenario, Side, System
 from .core.errors import ModelError, SimulationError
 from .core.metrics import max_abs
 from .core.mjcf import check_data, load_model

@@ -26,8 +26,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from crossval.api import (MechanicsModel, ModelSystem, OpenLoop, Ramp, Scenario,  # noqa: E402
-                          Tolerance, register)
+from crossval.api import (MechanicsModel, OpenLoop, Ramp, Scenario, Tolerance,  # noqa: E402
+                          register)
 
 import turntable_system as base  # noqa: E402
 
