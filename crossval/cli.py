@@ -112,6 +112,8 @@ def main(argv: list[str] | None = None) -> int:
         status = _main(argv, mark)
         signum = interrupts.pending()
     finally:
+        if interrupts.pending() is not None:     # no worker left to hold the exit
+            interrupts.stop_children()
         interrupts.restore(saved)
         interrupts.end(mark)
         for var, value in options.items():      # options passed to workers: not left behind

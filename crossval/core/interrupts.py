@@ -116,3 +116,19 @@ def note_commit(what: str) -> None:
 def committed_since(mark: tuple[int, int]) -> list[str]:
     """What was committed since the watch ``mark`` began (an interrupt's message says it)."""
     return _COMMITTED[mark[1]:]
+
+
+def stop_children(grace: float = 5.0) -> None:
+    """Kill every child process multiprocessing still knows, and reap it.
+
+    Called when an interrupt ends the run: the workers are not daemons, so at exit
+    multiprocessing joins each one still alive, and a worker that a signal caught
+    between its fork and its pool's bookkeeping would hold the exit for ever (seen
+    once, as a hang after "interrupted; nothing was written" had been printed).
+    """
+    import multiprocessing as mp
+    for p in mp.active_children():
+        with contextlib.suppress(Exception):
+            p.kill()
+    for p in mp.active_children():
+        p.join(grace)
