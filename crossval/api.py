@@ -129,6 +129,14 @@ class ModelSystem(System):
     #: "text": (...)}``; default: the actuators of ``inputs``): two systems on one mechanism
     #: tell their files apart by a name one of them requires (:func:`crossval.systems.recognise`)
     required_names: Mapping[str, tuple[str, ...]] | None = None
+    #: optional closed forms of ``to_mujoco``'s derivatives, for the equation check (default:
+    #: central differences of ``to_mujoco``, exact to about 1e-12 of the terms, bound stated):
+    #: ``state_map_jacobian(model, t, x, u, p) -> J``, d qvel / d(independent speeds), shape
+    #: (nv, n_speeds); ``state_map_drift(model, t, x, u, p, xdot, udot) -> a0`` (nv,), d qvel/dt
+    #: along the model's rates ``xdot`` with the speeds held and the inputs moving at ``udot``
+    #: (zero for held inputs). The check compares each with the differences of ``to_mujoco``.
+    state_map_jacobian: Callable[..., np.ndarray] | None = None
+    state_map_drift: Callable[..., np.ndarray] | None = None
 
     def __post_init__(self):
         self.mjcf = Path(self.mjcf)

@@ -4,7 +4,10 @@ A user's model gets the check with no line more of code: the analytic model is t
 ``MechanicsModel`` (its right-hand side; its mass matrix where Kane's or Lagrange's method
 gives one), the state map is the user's ``to_mujoco`` with the inputs written to their
 actuators, and the Jacobian and the velocity-product term of the map are taken by
-differences (:mod:`crossval.core.equations.stencil`).  The states:
+differences (:mod:`crossval.core.equations.stencil`), or from the system's
+``state_map_jacobian`` and ``state_map_drift`` where the user gives them (checked against
+those differences: a closed form is exact to rounding, the differences to about 1e-12 of
+the terms, and far fewer calls of ``to_mujoco``).  The states:
 
 * configurations (and times) the scenarios' analytic runs visit, so that whatever
   constraints the coordinates carry (unit quaternions, say) hold;
@@ -78,6 +81,15 @@ def _put(system, p, actuators, columns, model, data, t, x, tau) -> None:
     data.ctrl[actuators] = tau[columns]
 
 
+def _jacobian(system, p, m, t, x, tau) -> np.ndarray:
+    return np.asarray(system.state_map_jacobian(m, t, x, tau, p), float)
+
+
+def _drift(system, p, m, input_rates, t, x, tau, xdot) -> np.ndarray:
+    udot = input_rates(tau) if input_rates is not None else np.zeros(len(tau))
+    return np.asarray(system.state_map_drift(m, t, x, tau, p, xdot, udot), float)
+
+
 def spec(system, params, mjcfs, refs) -> EquationSpec | None:
     """The check of ``system`` (a ModelSystem), or None with no runs to take states from."""
     model = system.model
@@ -87,16 +99,6 @@ def spec(system, params, mjcfs, refs) -> EquationSpec | None:
     names = model.input_names
     speeds = model.state_names[model.n_q:]
     units = tuple(system.units.get(s, "") for s in speeds)
-    twins = []
-    for i, path in enumerate(mjcfs):
-        m = mujoco.MjModel.from_xml_path(str(path))
-        driven = [j for j, c in enumerate(names) if c in system.inputs]   # not the rate inputs
-        acts = [m.actuator(system.inputs[names[j]]).id for j in driven]
-        devices = tuple(m.actuator(a).name for a in range(m.nu) if a not in acts)
-        label = "mujoco" if i == 0 else f"mujoco_{Path(path).stem}"
-        twins.append(TwinMap(label, Path(path), partial(_put, system, p, acts, driven),
-                             devices=devices))
-    box = _Box(refs, model.n_q, names)
     from .api_inputs import rate_of
     pairs = [(names.index(rate_of(n)), j) for j, n in enumerate(names)
              if rate_of(n) is not None and rate_of(n) in names]
@@ -106,6 +108,20 @@ def spec(system, params, mjcfs, refs) -> EquationSpec | None:
         for i, j in pairs:
             out[i] = tau[j]
         return out
+    twins = []
+    for i, path in enumerate(mjcfs):
+        m = mujoco.MjModel.from_xml_path(str(path))
+        driven = [j for j, c in enumerate(names) if c in system.inputs]   # not the rate inputs
+        acts = [m.actuator(system.inputs[names[j]]).id for j in driven]
+        devices = tuple(m.actuator(a).name for a in range(m.nu) if a not in acts)
+        label = "mujoco" if i == 0 else f"mujoco_{Path(path).stem}"
+        jac = (partial(_jacobian, system, p, m) if system.state_map_jacobian is not None
+               else None)
+        drift = (partial(_drift, system, p, m, input_flow if pairs else None)
+                 if system.state_map_drift is not None else None)
+        twins.append(TwinMap(label, Path(path), partial(_put, system, p, acts, driven),
+                             jacobian=jac, drift=drift, devices=devices))
+    box = _Box(refs, model.n_q, names)
     mass = (lambda t, x, tau: model.mass_matrix(t, x, tau, p)) if model.has_mass_matrix else None
     em = EquationModel("analytic", speeds, units, tuple(range(model.n_q, len(model.state_names))),
                        names, lambda t, x, tau: model.rhs(t, x, tau, p), tuple(twins), box.draw,

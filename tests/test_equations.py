@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from functools import partial
 from pathlib import Path
 
 import mujoco
@@ -137,6 +138,40 @@ def test_a_sign_error_in_the_state_map_is_caught():
     state_map = next(r for r in report.records if r.equation == "state map")
     assert not state_map.passed
     assert [t.name for t in state_map.flagged] == ["qvel is the rate of qpos"]
+
+
+def _cart_pole_drift(planted, model, t, x, u, p, xdot, udot):
+    """The cart-pole map's d qvel/dt at held speeds is zero; ``planted`` is added to it."""
+    return np.r_[0.0, planted] * np.ones(model.nv)
+
+
+@pytest.mark.parametrize("which", ["correct", "wrong_drift", "wrong_jacobian"])
+def test_a_users_closed_form_map_derivatives_are_checked(which):
+    """A user's closed-form J and J'u are used, and compared with the map's differences: the
+    correct ones give rounding with no difference bound; a wrong one fails the map check
+    naming it (and the wrong J'u is then seen as an inertia-like term in the dynamics)."""
+    from dataclasses import replace
+
+    def jacobian(model, t, x, u, p):
+        J = np.zeros((model.nv, 2))
+        J[0, 0], J[1, 1] = 1.0, (-1.0 if which == "wrong_jacobian" else 1.0)
+        return J
+    system = replace(cart_pole.system(which, cart_pole.hand()), state_map_jacobian=jacobian,
+                     state_map_drift=partial(_cart_pole_drift, 0.3 if which == "wrong_drift"
+                                             else 0.0))
+    report = _check(system, states=100, along=0, jobs=1)
+    state_map = next(r for r in report.records if r.equation == "state map")
+    names = [t.name for t in state_map.terms]
+    assert "closed-form J'u matches the map's differences" in names
+    if which == "correct":
+        assert report.passed, [r.text for r in report.records if not r.passed]
+        assert all(r.bound == 0.0 and r.relative <= RELATIVE
+                   for r in report.records if r.kind == "dynamics")
+        return
+    assert not state_map.passed
+    expected = {"wrong_drift": ["closed-form J'u matches the map's differences"],
+                "wrong_jacobian": ["qvel affine in the speeds"]}[which]
+    assert [t.name for t in state_map.flagged] == expected
 
 
 def test_results_do_not_depend_on_jobs_and_are_seeded():

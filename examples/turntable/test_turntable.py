@@ -20,16 +20,30 @@ def test_mujoco_agrees_with_the_kane_model():
 
 
 def test_the_equations_are_mujocos():
-    """The Kane model's equations against MuJoCo's at 1,000 states (the check differences the
-    map, so each equation's tolerance is the difference step's resolution, stated): nothing is
-    flagged, and the rolling contact sees no slip at the model's velocities."""
+    """The Kane model's equations against MuJoCo's at 1,000 states, through the map's closed-form
+    derivatives (``map_jacobian``, ``map_drift``): every equation to 1e-12 of its terms (rounding,
+    no difference bound), the closed forms equal to the map's own differences, and the rolling
+    contact sees no slip at the model's velocities."""
     report = assert_equations_agree(ts.SYSTEM, jobs=2)   # fails with the equations table
     for r in report.records:
         assert not r.flagged, r.text
         if r.kind == "dynamics":
-            assert r.tolerance <= 1e-10 and r.value <= r.tolerance
+            assert r.tolerance == 1e-12 and r.bound == 0.0 and r.value <= 1e-12
     constraints = next(r for r in report.records if r.equation == "constraints")
     assert constraints.value <= 1e-12
+    state_map = next(r for r in report.records if r.equation == "state map")
+    assert "closed-form J'u matches the map's differences" in [t.name for t in state_map.terms]
+
+
+def test_the_equations_without_closed_forms():
+    """With no closed form the check differences ``to_mujoco`` itself (what a user gets with no
+    line more): nothing flagged, each tolerance raised only by the stated difference bound."""
+    from dataclasses import replace
+    system = replace(ts.SYSTEM, state_map_jacobian=None, state_map_drift=None)
+    report = assert_equations_agree(system, states=200, along=10, jobs=1)
+    for r in report.records:
+        if r.kind == "dynamics":
+            assert 0.0 < r.bound and r.tolerance == max(1e-12, 10 * r.bound) <= 1e-10
 
 
 def test_the_derivation_meets_its_closed_form():

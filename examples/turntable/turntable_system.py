@@ -68,6 +68,43 @@ def to_mujoco(model, data, t, x, u, p):
     data.qvel[va + 3:va + 6] = rot.reshape(3, 3).T @ w                # angular: body frame
 
 
+def _ball_frame(model, x):
+    """The ball's free-joint dof address and its rotation matrix R (body to world)."""
+    va = model.jnt_dofadr[model.joint("ball_free").id]
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, x[2:6] / np.linalg.norm(x[2:6]))
+    return va, rot.reshape(3, 3)
+
+
+def map_jacobian(model, t, x, u, p):
+    """d qvel / d(v_x, v_y, omega_z) of to_mujoco: the rolling constraint's omega_x = (Omega x -
+    v_y)/r, omega_y = (v_x + Omega y)/r (turntable_model.py), turned into the body frame."""
+    va, rot = _ball_frame(model, x)
+    J = np.zeros((model.nv, 3))
+    J[va:va + 2, :2] = np.eye(2)
+    J[va + 3:va + 6] = rot.T @ np.array([[0.0, -1.0 / p[1], 0.0], [1.0 / p[1], 0.0, 0.0],
+                                         [0.0, 0.0, 1.0]])
+    return J
+
+
+def map_drift(model, t, x, u, p, xdot, udot):
+    """d qvel/dt of to_mujoco along the rates xdot, speeds held, the table's rate moving at
+    udot[0]: the hinge's rate udot[0]; the body-frame spin R^T w changes as R^T (dw/dt + w x
+    w_R), w_R the attitude's rate 2 vec(dq/dt conj(q)) (of the normalised quaternion)."""
+    va, rot = _ball_frame(model, x)
+    q = x[2:6] / np.linalg.norm(x[2:6])
+    dq = xdot[2:6] / np.linalg.norm(x[2:6])
+    dq = dq - q * (q @ dq)
+    w_rot = 2.0 * (q[0] * dq[1:] - dq[0] * q[1:] + np.cross(q[1:], dq[1:]))
+    r, omega, rate = p[1], u[0], udot[0]
+    w = np.array([(omega * x[0] - x[7]) / r, (x[6] + omega * x[1]) / r, x[8]])
+    dw = np.array([rate * x[0] + omega * xdot[0], rate * x[1] + omega * xdot[1], 0.0]) / [r, r, 1.0]
+    a0 = np.zeros(model.nv)
+    a0[model.jnt_dofadr[model.joint("table_hinge").id]] = udot[0]
+    a0[va + 3:va + 6] = rot.T @ (dw + np.cross(w, w_rot))
+    return a0
+
+
 def observe_mujoco(model, data):
     """Centre position, and the premises' measures: contact count, slip speed, friction use."""
     qa, va = model.joint("ball_free").qposadr[0], model.joint("ball_free").dofadr[0]
@@ -143,6 +180,7 @@ SYSTEM = register(ModelSystem(
     convergence=ConvergenceSpec(ORBIT, (2e-3, 1e-3, 5e-4, 2.5e-4), ("implicitfast",),
                                 "centre_xy", "slip_speed", rolling_timeconst),
     animation_body="ball", ghost_bodies=("ball",),
+    state_map_jacobian=map_jacobian, state_map_drift=map_drift,
     notes="**What limits the trajectory agreement (measured by `explain_residual.py`)**, where "
           "the equations agree (the tables above): MuJoCo's contact "
           "constraint leaves out the velocity-product term (Omega z x v for rolling on a turning "

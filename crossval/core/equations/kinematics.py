@@ -20,8 +20,11 @@ else.  Actuators that realize a constraint (a stiff damper, named as the twin's
 *The state map.* ``qvel`` must be the time derivative of ``qpos`` along the model's flow
 (``mj_differentiatePos`` of the mapped configurations, tenth-order central differences
 with their error bound), and ``qvel`` must be affine in the model's speeds (``qvel(u) =
-J u + qvel(0)``). A free joint's angular velocity written in the world frame instead of the
-body frame, or a sign convention flipped, fails here.
+J u + qvel(0)``, with the system's closed-form J where it has one). Where the system gives
+the velocity-product term ``a0 = d qvel/dt`` in closed form, it must match the map's own
+differences along the flow (compared in speed units: times the flow's time scale). A free
+joint's angular velocity written in the world frame instead of the body frame, a sign
+convention flipped, or a closed form that is not the map's derivative fails here.
 """
 from __future__ import annotations
 
@@ -185,9 +188,22 @@ class KinematicProbe:
         u = model.speeds_of(x)
         q0 = probe.qvel(t, model.set_speeds(x, np.zeros_like(u)), tau)
         scale = float(max(1.0, np.max(np.abs(qvel), initial=0.0)))
-        return ({"qvel is the rate of qpos": float(np.max(np.abs(dq - qvel), initial=0.0)),
-                 "qvel affine in the speeds": float(np.max(np.abs(qvel - J @ u - q0), initial=0.0))},
-                scale, float(np.max(bound, initial=0.0)))
+        out = {"qvel is the rate of qpos": float(np.max(np.abs(dq - qvel), initial=0.0)),
+               "qvel affine in the speeds": float(np.max(np.abs(qvel - J @ u - q0), initial=0.0))}
+        bound = float(np.max(bound, initial=0.0))
+        if probe.twin.drift is not None:
+            # the closed-form velocity-product term against the map's own differences, carried
+            # into speed units by the flow's time scale 1/(1 + largest rate) [s]
+            closed = np.asarray(probe.twin.drift(t, x, tau, xdot), float)
+            fd, fd_bound, _ = probe.drift_differences(t, x, tau, xdot, steps)
+            time_scale = 1.0 / (1.0 + float(np.max(np.abs(xdot), initial=0.0)))
+            out[DRIFT_CHECK] = float(np.max(np.abs(closed - fd), initial=0.0)) * time_scale
+            bound = max(bound, float(np.max(fd_bound, initial=0.0)) * time_scale)
+        return out, scale, bound
+
+
+#: the name of the map check of a closed-form velocity-product term (where a system gives one)
+DRIFT_CHECK = "closed-form J'u matches the map's differences"
 
 
 def _family(geom: str) -> str:

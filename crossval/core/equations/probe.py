@@ -204,7 +204,11 @@ class TwinProbe:
         if self.twin.drift is not None:
             a0 = np.asarray(self.twin.drift(t, x, tau, xdot), float)
             return a0, np.zeros_like(a0), 0.0
+        return self.drift_differences(t, x, tau, xdot, steps)
 
+    def drift_differences(self, t, x, tau, xdot, steps) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(a0, bound, step)`` by central differences of the map along the flow, whether or not
+        the system has a closed form (the map check compares the two)."""
         def qvel_at(s):
             return self.qvel(*self.flow(t, x, tau, xdot, s))
         return stencil.best_step(qvel_at, steps)
