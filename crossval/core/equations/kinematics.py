@@ -35,7 +35,7 @@ import mujoco
 import numpy as np
 
 from . import stencil
-from .probe import TwinProbe
+from .probe import Inputs, TwinProbe
 from .spec import Sample
 
 _CONTACT_TYPES = {int(mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC),
@@ -71,6 +71,7 @@ class KinematicProbe:
         self.m.pair_margin[:] = twin.contact_distance
         self.m.pair_gap[:] = 0.0
         self.d = mujoco.MjData(self.m)
+        self._inputs = Inputs(self.m, self.d)
         self.devices = []
         for name in twin.devices:
             i = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
@@ -88,7 +89,7 @@ class KinematicProbe:
             key = sh.state_key("constraints", self.probe.twin, *sample)
             if key in sh.by_state:
                 return sh.by_state[key]
-        mujoco.mj_resetData(m, d)
+        self._inputs.reset()
         d.time = sample.t
         self.probe.twin.put(m, d, sample.t, sample.x, sample.tau)
         if sh is None:
@@ -102,7 +103,10 @@ class KinematicProbe:
     def _constraints(self) -> dict[str, tuple[float, float]]:
         """The constraint velocities of the state the map has just written into ``self.d``."""
         m, d = self.m, self.d
-        mujoco.mj_forward(m, d)
+        # the position stages (collision, the constraint rows) and the velocity stage (efc_vel =
+        # J_efc qvel, actuator_velocity): the rows' velocities without solving for their forces
+        mujoco.mj_fwdPosition(m, d)
+        mujoco.mj_fwdVelocity(m, d)
         out: dict[str, tuple[float, float]] = {}
 
         def add(key, v, allowance):

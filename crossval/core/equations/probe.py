@@ -18,7 +18,7 @@ The dynamics quantities are computed by MuJoCo's own pipeline stages without col
 ``mj_fwdActuation``): collision and constraints do not change them.  The position stages
 run once per mapped configuration: states that differ only in speeds and inputs (the
 structured states of :mod:`.structured`) reuse them.  The kinematic check
-(:mod:`.kinematics`) runs the whole ``mj_forward`` on its own data.
+(:mod:`.kinematics`) runs the position and velocity stages with collision on its own data.
 """
 from __future__ import annotations
 
@@ -134,6 +134,28 @@ class Shared:
                 d.mocap_quat.tobytes())
 
 
+class Inputs:
+    """Restores the inputs of an ``MjData`` to their values after ``mj_resetData``: the fields
+    a state map writes and MuJoCo's position, velocity and actuation stages read (``time``,
+    ``qpos``, ``qvel``, ``act``, ``ctrl``, applied forces, mocap poses). Clearing the whole
+    data (``mj_resetData``) costs as much as a model's size (12 us for the butterfly's 3,862
+    geoms); this costs a few array copies."""
+
+    NAMES = ("qpos", "qvel", "act", "ctrl", "qfrc_applied", "xfrc_applied", "mocap_pos",
+             "mocap_quat")
+
+    def __init__(self, m: mujoco.MjModel, d: mujoco.MjData):
+        mujoco.mj_resetData(m, d)
+        self.d = d
+        self.views = [getattr(d, k) for k in self.NAMES]
+        self.defaults = [v.copy() for v in self.views]
+
+    def reset(self) -> None:
+        self.d.time = 0.0
+        for view, value in zip(self.views, self.defaults):
+            view[...] = value
+
+
 class TwinProbe:
     """One analytic model and one twin: MuJoCo's projected equations at the model's states."""
 
@@ -141,6 +163,7 @@ class TwinProbe:
         self.model, self.twin = model, twin
         self.m = load_model(twin.path)
         self.d = mujoco.MjData(self.m)
+        self._inputs = Inputs(self.m, self.d)
         #: the data MuJoCo's terms are computed on: its position stages are those of the last
         #: configuration (qpos, mocap, time), kept while the configuration does not change
         self._dyn = mujoco.MjData(self.m)
@@ -157,10 +180,9 @@ class TwinProbe:
 
     # -- the map -------------------------------------------------------------------------
     def put(self, t: float, x: np.ndarray, tau: np.ndarray) -> None:
-        m, d = self.m, self.d
-        mujoco.mj_resetData(m, d)
-        d.time = t
-        self.twin.put(m, d, t, x, tau)
+        self._inputs.reset()
+        self.d.time = t
+        self.twin.put(self.m, self.d, t, x, tau)
 
     def qvel(self, t, x, tau) -> np.ndarray:
         self.put(t, x, tau)
@@ -264,26 +286,58 @@ class TwinProbe:
             sh.by_state[key] = sh.by_mapped[mapped] = (M.copy(), bias.copy(), passive.copy(),
                                                         actuator.copy())
 
+    def _empty(self, samples: list[Sample]) -> Batch:
+        N, n, nv = len(samples), len(self.model.speed_index), self.m.nv
+        return Batch(list(samples), np.empty((N, n)), np.empty((N, nv, n)), np.zeros((N, nv)),
+                     np.zeros((N, nv)), np.empty((N, nv, nv)), np.empty((N, nv)),
+                     np.empty((N, nv)), np.empty((N, nv)), np.zeros(N))
+
+    def _state_into(self, out: Batch, k: int, steps, J: np.ndarray | None) -> None:
+        """Row ``k`` of ``out`` at its sample; ``steps``: the flow step candidates (None: from
+        the sample's own rates); ``J``: the map's Jacobian when already known."""
+        model = self.model
+        t, x, tau = out.samples[k]
+        x, tau = np.asarray(x, float), np.asarray(tau, float)
+        xdot = np.asarray(model.rhs(t, x, tau), float)
+        out.udot[k] = xdot[list(model.speed_index)]
+        if J is None:
+            jac = self.twin.jacobian
+            J = jac(t, x, tau) if jac is not None else self.jacobian(t, x, tau)
+        out.J[k] = J
+        if self.twin.drift is not None:
+            out.a0[k] = self.twin.drift(t, x, tau, xdot)
+        else:
+            st = steps if steps is not None else \
+                stencil.flow_steps(float(np.max(np.abs(xdot), initial=0.0)))
+            out.a0[k], out.a0_bound[k], out.steps[k] = self.drift(t, x, tau, xdot, st)
+        self._forces_into(t, x, tau, out.M[k], out.bias[k], out.passive[k], out.actuator[k])
+
     def batch(self, samples: list[Sample], steps: list | None = None) -> Batch:
         """MuJoCo's side at every sample; ``steps[k]``: the flow step candidates of sample ``k``
         (default: chosen from the sample's own rates)."""
-        model, nv = self.model, self.m.nv
-        N, n = len(samples), len(model.speed_index)
-        idx = np.asarray(model.speed_index)
-        out = Batch(list(samples), np.empty((N, n)), np.empty((N, nv, n)), np.zeros((N, nv)),
-                    np.zeros((N, nv)), np.empty((N, nv, nv)), np.empty((N, nv)),
-                    np.empty((N, nv)), np.empty((N, nv)), np.zeros(N))
-        jac, drift = self.twin.jacobian, self.twin.drift
-        for k, (t, x, tau) in enumerate(samples):
-            x, tau = np.asarray(x, float), np.asarray(tau, float)
-            xdot = np.asarray(model.rhs(t, x, tau), float)
-            out.udot[k] = xdot[idx]
-            out.J[k] = jac(t, x, tau) if jac is not None else self.jacobian(t, x, tau)
-            if drift is not None:
-                out.a0[k] = drift(t, x, tau, xdot)
-            else:
-                st = steps[k] if steps is not None and steps[k] is not None else \
-                    stencil.flow_steps(float(np.max(np.abs(xdot), initial=0.0)))
-                out.a0[k], out.a0_bound[k], out.steps[k] = self.drift(t, x, tau, xdot, st)
-            self._forces_into(t, x, tau, out.M[k], out.bias[k], out.passive[k], out.actuator[k])
+        out = self._empty(samples)
+        for k in range(len(samples)):
+            self._state_into(out, k, steps[k] if steps is not None else None, None)
+        return out
+
+    def grouped(self, groups: list[list[Sample]]) -> Batch:
+        """MuJoCo's side at the states of each group, stacked group after group.
+
+        The states of one group share their configuration and time (one sample and the states
+        the split derives from it, :mod:`.structured`): MuJoCo's position stages run once per
+        group, the map's Jacobian once per group and inputs (it is independent of the speeds),
+        and the group's first state chooses the flow step the others use.
+        """
+        out = self._empty([s for g in groups for s in g])
+        k = 0
+        for group in groups:
+            first = k
+            jacobians: dict[bytes, np.ndarray] = {}
+            for s in group:
+                key = np.asarray(s.tau, float).tobytes()
+                h = float(out.steps[first])
+                self._state_into(out, k, None if k == first or not h else (h,),
+                                 jacobians.get(key))
+                jacobians.setdefault(key, out.J[k])
+                k += 1
         return out

@@ -63,12 +63,16 @@ class Splitter:
     def _mass(self, samples) -> np.ndarray:
         return np.array([self.model.mass_matrix(s.t, s.x, s.tau) for s in samples], float)
 
-    def values(self, b: Batch) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(P, scale, bound)``, each (N, n), of a batch."""
+    def values(self, b: Batch, mass: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(P, scale, bound)``, each (N, n), of a batch (``mass``: the model's mass matrices
+        at its states, when already known)."""
         terms = b.terms()
         F = -(terms["drift"] + terms["bias"] + terms["passive"] + terms["actuator"])
         if self.with_mass:
-            P = np.einsum("knm,km->kn", self._mass(b.samples), b.udot) - F
+            if mass is None:
+                mass = self._mass(b.samples)
+            P = np.einsum("knm,km->kn", mass, b.udot) - F
             return P, b.scale(), b.bound()
         Mred = b.reduced_inertia()
         Minv = np.linalg.inv(Mred)
@@ -80,29 +84,36 @@ class Splitter:
     def _with(self, sample: Sample, u, tau) -> Sample:
         return Sample(sample.t, self.model.set_speeds(sample.x, u), np.asarray(tau, float))
 
-    def split(self, samples: list[Sample]) -> Parts:
-        """Every sample's residual and its parts (module docstring)."""
+    def _group(self, s: Sample) -> list[Sample]:
+        """The sample, then its structured states: zero speeds and inputs, each input alone,
+        the speeds alone, the speeds reversed (module docstring)."""
         model = self.model
-        full = self.probe.batch(samples)
-        P, scale, bound = self.values(full)
+        u = model.speeds_of(s.x)
+        tau = np.asarray(s.tau, float)
+        zu, zt = np.zeros_like(u), np.zeros_like(tau)
+        group = [Sample(s.t, np.asarray(s.x, float), tau), self._with(s, zu, zt)]
+        for k in range(len(model.inputs)):
+            e = zt.copy()
+            e[k] = tau[k]
+            group.append(self._with(s, zu, e))
+        return group + [self._with(s, u, zt), self._with(s, -u, zt)]
+
+    def split(self, samples: list[Sample]) -> Parts:
+        """Every sample's residual and its parts (module docstring).
+
+        The model's mass matrix is a function of the configuration and time: it is evaluated
+        once per sample and used for the sample's structured states too."""
+        model = self.model
+        groups = [self._group(s) for s in samples]
+        per = len(groups[0]) if groups else 0          # the sample and 3 + n_inputs states
+        b = self.probe.grouped(groups)
+        N, n = len(samples), len(model.speed_index)
+        mass = self._mass(samples) if self.with_mass else None
+        Pa, sa, ba = self.values(b, None if mass is None else np.repeat(mass, per, axis=0))
+        Pa, sa, ba = Pa.reshape(N, per, n), sa.reshape(N, per, n), ba.reshape(N, per, n)
+        P, scale, bound = Pa[:, 0], sa[:, 0], ba[:, 0]
+        Ps, ss = Pa[:, 1:], sa[:, 1:]
         ni = len(model.inputs)
-        per = 3 + ni                       # zero, each input alone, +u, -u
-        structured, steps = [], []
-        for s, h in zip(samples, full.steps):
-            u = model.speeds_of(s.x)
-            tau = np.asarray(s.tau, float)
-            zu, zt = np.zeros_like(u), np.zeros_like(tau)
-            structured.append(self._with(s, zu, zt))
-            for k in range(ni):
-                e = zt.copy()
-                e[k] = tau[k]
-                structured.append(self._with(s, zu, e))
-            structured += [self._with(s, u, zt), self._with(s, -u, zt)]
-            steps += [(h,) if h else None] * per
-        sb = self.probe.batch(structured, steps if any(st is not None for st in steps) else None)
-        Ps, ss, _ = self.values(sb)
-        N, n = P.shape
-        Ps, ss = Ps.reshape(N, per, n), ss.reshape(N, per, n)
         P0 = Ps[:, 0]
         parts = {CONFIGURATION: P0}
         scales = {CONFIGURATION: np.maximum(ss[:, 0], scale)}
@@ -119,14 +130,17 @@ class Splitter:
         scales[COUPLING] = scale
         inertia = inertia_scale = None
         residual = P
+        steps = b.steps.reshape(N, per)[:, 0].copy()
         if self.with_mass:
-            Mred = full.reduced_inertia()
-            inertia = Mred - self._mass(samples)
+            first = np.arange(N) * per
+            Mred = np.einsum("kvn,kvw,kwm->knm", b.J[first], b.M[first], b.J[first])
+            inertia = Mred - mass
             diag = np.sqrt(np.abs(np.diagonal(Mred, axis1=1, axis2=2)))
             inertia_scale = np.einsum("ki,kj->kij", diag, diag)
-            residual = sum(full.terms().values())
+            terms = b.terms()
+            residual = sum(v.reshape(N, per, n)[:, 0] for v in terms.values())
         return Parts(list(samples), residual, scale, bound, parts, scales, inertia,
-                     inertia_scale, full.steps)
+                     inertia_scale, steps)
 
     def per_speed(self, sample: Sample, step: float) -> tuple[np.ndarray, np.ndarray]:
         """At one state: the odd part's coefficient of each speed (n_eq, n_speeds) and the even
