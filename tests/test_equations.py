@@ -175,14 +175,18 @@ def test_a_users_closed_form_map_derivatives_are_checked(which):
 
 
 def test_results_do_not_depend_on_jobs_and_are_seeded():
+    """With two processes each family's samples are split into runs evaluated apart (here
+    two), then judged together: the records are those of one process, bit for bit."""
+    from crossval.core.equations.check import chunks
     system = get_system("sphericle")
-    a = _check(system, states=50, along=5, jobs=1).to_json()
-    b = _check(system, states=50, along=5, jobs=2).to_json()
+    assert len(chunks(270, 1, 2)) == 2
+    a = _check(system, states=250, along=5, jobs=1).to_json()
+    b = _check(system, states=250, along=5, jobs=2).to_json()
     for r in a["records"] + b["records"]:
         r.pop("wall_s")
     a.pop("wall_s"), b.pop("wall_s")
     assert a == b
-    c = _check(system, states=50, along=5, jobs=1, seed=7).to_json()
+    c = _check(system, states=250, along=5, jobs=1, seed=7).to_json()
     assert c["records"][0]["residual_max"] != a["records"][0]["residual_max"]
 
 

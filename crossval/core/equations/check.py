@@ -9,6 +9,7 @@ records each equation's residual and terms (:mod:`.attribution`) and the kinemat
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, replace
 from functools import partial
 from typing import Any, Callable, Mapping
 
@@ -21,7 +22,7 @@ from .probe import Shared, TwinProbe
 from .records import EquationReport, EquationRecord
 from .spec import EquationModel, EquationSpec, Sample
 from .stencil import flow_steps
-from .structured import Splitter
+from .structured import Parts, Splitter, concatenate
 
 #: default number of random states per model, and of states along each scenario's reference
 STATES = 1000
@@ -53,22 +54,31 @@ def _along(model: EquationModel, refs: Mapping[str, Any], n: int) -> list[Sample
     return out
 
 
-def check_pair(system: str, spec: EquationSpec, model: EquationModel, twin, samples,
-               shared: Shared | None) -> list[EquationRecord]:
-    """Records of one model against one twin over ``samples``."""
+@dataclass
+class Evaluated:
+    """One (model, twin)'s states over a run of consecutive samples: the split residuals and
+    the kinematic states, and the time they took [s]."""
+
+    parts: Parts
+    kinematic: list[KinematicState]
+    wall_s: float
+
+
+def evaluate_pair(model: EquationModel, twin, samples: list[Sample], offset: int,
+                  shared: Shared | None) -> Evaluated:
+    """The states of ``samples`` (the ``offset``-th sample of the model's list first)."""
     start = time.perf_counter()
     probe = TwinProbe(model, twin, shared)
-    splitter = Splitter(model, probe)
-    kin = KinematicProbe(probe)
-    parts = splitter.split(samples)
+    parts = Splitter(model, probe).split(samples)
     bad = ~(np.all(np.isfinite(parts.residual), axis=1) & np.all(np.isfinite(parts.scale), axis=1))
     if np.any(bad):
         s = samples[int(np.argmax(bad))]
         raise SimulationError(twin.path, f"equations of {model.label}: a non-finite residual "
                               f"at t = {s.t:g} s, x = {np.round(s.x, 6).tolist()}")
+    kin = KinematicProbe(probe)
     kstates = []
     for n, s in enumerate(samples):
-        if n % MAP_EVERY == 0:
+        if (offset + n) % MAP_EVERY == 0:
             J = probe.jacobian(s.t, s.x, s.tau)
             h = float(parts.steps[n])
             steps = (h,) if h else flow_steps(
@@ -76,21 +86,61 @@ def check_pair(system: str, spec: EquationSpec, model: EquationModel, twin, samp
             kstates.append(KinematicState(kin.constraints(s), *kin.state_map(s, J, steps)))
         else:
             kstates.append(KinematicState(kin.constraints(s), {}, 1.0, 0.0))
-    wall = time.perf_counter() - start
-    records = Attributor(system, model, twin.twin, spec.tolerance, splitter).dynamics(parts, wall)
+    return Evaluated(parts, kstates, time.perf_counter() - start)
+
+
+class _Naming:
+    """The splitter the attribution asks for a flagged term's speeds (``per_speed``), made on
+    first use: the states themselves were evaluated in the workers."""
+
+    def __init__(self, model: EquationModel, twin):
+        self.model, self.twin, self._splitter = model, twin, None
+
+    def per_speed(self, sample: Sample, step: float):
+        if self._splitter is None:
+            self._splitter = Splitter(self.model, TwinProbe(self.model, self.twin))
+        return self._splitter.per_speed(sample, step)
+
+
+def judge_pair(system: str, spec: EquationSpec, model: EquationModel, twin,
+               chunks: list[Evaluated]) -> list[EquationRecord]:
+    """The records of one model against one twin from its evaluated samples, in order."""
+    start = time.perf_counter()
+    parts = concatenate([c.parts for c in chunks])
+    kstates = [k for c in chunks for k in c.kinematic]
+    records = Attributor(system, model, twin.twin, spec.tolerance, _Naming(model, twin)).dynamics(
+        parts, 0.0)
+    wall = sum(c.wall_s for c in chunks) + time.perf_counter() - start
+    records = [replace(r, wall_s=wall) for r in records]
     records += kinematic_records(system, model, twin, kstates, wall)
     if model.expected is not None:
         records = expected_match(model, records)
     return records
 
 
-def _group(system: str, spec: EquationSpec, pairs, samples: dict[str, list[Sample]]):
-    """The records of one family's pairs against one twin (sharing MuJoCo's evaluations)."""
+def check_pair(system: str, spec: EquationSpec, model: EquationModel, twin, samples,
+               shared: Shared | None = None) -> list[EquationRecord]:
+    """Records of one model against one twin over ``samples`` (in this process)."""
+    return judge_pair(system, spec, model, twin, [evaluate_pair(model, twin, samples, 0, shared)])
+
+
+def _evaluate(pairs, samples: dict[str, list[Sample]], lo: int, hi: int) -> list[Evaluated]:
+    """One job: samples ``lo:hi`` of each pair of one family and twin (sharing MuJoCo's
+    evaluations among them)."""
     shared = Shared() if len(pairs) > 1 else None
-    out = []
-    for model, twin in pairs:
-        out += check_pair(system, spec, model, twin, samples[model.label], shared)
-    return out
+    return [evaluate_pair(model, twin, samples[model.label][lo:hi], lo, shared)
+            if samples[model.label][lo:hi] else None for model, twin in pairs]
+
+
+def chunks(count: int, groups: int, jobs: int, smallest: int = 100) -> list[tuple[int, int]]:
+    """Consecutive runs ``[lo, hi)`` of ``count`` samples for one group: enough runs over all
+    ``groups`` for ``jobs`` processes to share the work evenly (two per process), none shorter
+    than ``smallest`` samples; one run with one process."""
+    if jobs <= 1 or count <= 0:
+        return [(0, count)]
+    n = max(1, min(-(-2 * jobs // groups), count // smallest))
+    edges = np.linspace(0, count, n + 1).round().astype(int)
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
 
 
 def check_equations(system, params, mjcfs, *, states: int = STATES, along: int = ALONG,
@@ -132,12 +182,20 @@ def check_equations(system, params, mjcfs, *, states: int = STATES, along: int =
     for model in spec.models:
         for twin in model.twins:
             groups.setdefault((model.family or model.label, twin.twin), []).append((model, twin))
-    work = [scheduler.Job(i, partial(_group, system.name, spec, pairs, samples),
-                          float(len(pairs)))
-            for i, pairs in enumerate(groups.values())]
+    work = []
+    for g, pairs in enumerate(groups.values()):
+        count = max(len(samples[model.label]) for model, _ in pairs)
+        for lo, hi in chunks(count, len(groups), jobs):
+            work.append(scheduler.Job((g, lo), partial(_evaluate, pairs, samples, lo, hi),
+                                      float(len(pairs) * (hi - lo))))
     done = scheduler.raise_failed(scheduler.execute(
-        work, jobs, (lambda key, value, s: progress(f"{len(groups[list(groups)[key]])} pairs"))
-        if progress else None))
-    records: list[EquationRecord] = [r for i in range(len(work)) for r in done[i]]
+        work, jobs, (lambda key, value, s: progress(
+            f"{len(value)} pairs, samples from {key[1]}")) if progress else None))
+    records: list[EquationRecord] = []
+    for g, pairs in enumerate(groups.values()):
+        runs = sorted(key for key in done if key[0] == g)
+        for p, (model, twin) in enumerate(pairs):
+            records += judge_pair(system.name, spec, model, twin,
+                                  [done[k][p] for k in runs if done[k][p] is not None])
     return EquationReport(system.name, records, states, along, seed, spec.box,
                           time.perf_counter() - start)

@@ -61,21 +61,27 @@ class Batch:
     passive: np.ndarray
     actuator: np.ndarray
     steps: np.ndarray
+    _terms: dict | None = None
 
     def terms(self) -> dict[str, np.ndarray]:
         """The projected terms (N, n), signed so that ``r = sum of them``:
-        ``r = J^T (M (J u' + a0) + bias - passive - actuator)``."""
+        ``r = J^T (M (J u' + a0) + bias - passive - actuator)`` (computed once)."""
+        if self._terms is None:
+            self._terms = self._project()
+        return self._terms
+
+    def _project(self) -> dict[str, np.ndarray]:
         J = self.J
         Ju = np.einsum("kvn,kn->kv", J, self.udot)
-        return {"inertia": np.einsum("kvn,kvw,kw->kn", J, self.M, Ju),
-                "drift": np.einsum("kvn,kvw,kw->kn", J, self.M, self.a0),
-                "bias": np.einsum("kvn,kv->kn", J, self.bias),
-                "passive": -np.einsum("kvn,kv->kn", J, self.passive),
-                "actuator": -np.einsum("kvn,kv->kn", J, self.actuator)}
+        return {"inertia": project(J, _times(self.M, Ju)),
+                "drift": project(J, _times(self.M, self.a0)),
+                "bias": project(J, self.bias),
+                "passive": -project(J, self.passive),
+                "actuator": -project(J, self.actuator)}
 
     def reduced_inertia(self) -> np.ndarray:
         """``J^T M J`` (N, n, n)."""
-        return np.einsum("kvn,kvw,kwm->knm", self.J, self.M, self.J)
+        return np.swapaxes(self.J, 1, 2) @ self.M @ self.J
 
     def scale(self) -> np.ndarray:
         """Per state and equation, the scale its residual is judged against (N, n).
@@ -88,13 +94,23 @@ class Batch:
         """
         A = np.abs(self.J)
         qacc = np.einsum("kvn,kn->kv", self.J, self.udot) + self.a0
-        vs = [np.einsum("kvw,kw->kv", self.M, qacc), self.bias, self.passive, self.actuator]
-        own = np.max(np.stack([np.einsum("kvn,kv->kn", A, np.abs(v)) for v in vs]), axis=0)
+        vs = [_times(self.M, qacc), self.bias, self.passive, self.actuator]
+        own = np.max(np.stack([project(A, np.abs(v)) for v in vs]), axis=0)
         return inertia_floor(own, self.reduced_inertia())
 
     def bound(self) -> np.ndarray:
         """The difference step's error bound on ``r`` (N, n)."""
-        return np.einsum("kvn,kvw,kw->kn", np.abs(self.J), np.abs(self.M), self.a0_bound)
+        return project(np.abs(self.J), _times(np.abs(self.M), self.a0_bound))
+
+
+def _times(M: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``M_k v_k`` for every state k: (N, a, b) and (N, b) -> (N, a)."""
+    return np.einsum("kvw,kw->kv", M, v)
+
+
+def project(J: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``J_k^T v_k`` for every state k: (N, nv, n) and (N, nv) -> (N, n)."""
+    return np.einsum("kvn,kv->kn", J, v)
 
 
 def inertia_floor(scale: np.ndarray, M_reduced: np.ndarray, power: float = 0.5) -> np.ndarray:
@@ -147,7 +163,7 @@ class Inputs:
     def __init__(self, m: mujoco.MjModel, d: mujoco.MjData):
         mujoco.mj_resetData(m, d)
         self.d = d
-        self.views = [getattr(d, k) for k in self.NAMES]
+        self.views = [getattr(d, k) for k in self.NAMES if getattr(d, k).size]
         self.defaults = [v.copy() for v in self.views]
 
     def reset(self) -> None:

@@ -53,6 +53,23 @@ class Parts:
         return np.array([s.tau for s in self.samples], float).reshape(len(self.samples), -1)
 
 
+def concatenate(runs: list[Parts]) -> Parts:
+    """The parts of consecutive runs of samples as one (the order kept)."""
+    if len(runs) == 1:
+        return runs[0]
+
+    def cat(get):
+        values = [get(r) for r in runs]
+        return None if values[0] is None else np.concatenate(values)
+    first = runs[0]
+    return Parts([s for r in runs for s in r.samples], cat(lambda r: r.residual),
+                 cat(lambda r: r.scale), cat(lambda r: r.bound),
+                 {k: cat(lambda r, k=k: r.parts[k]) for k in first.parts},
+                 {k: cat(lambda r, k=k: r.part_scales[k]) for k in first.part_scales},
+                 cat(lambda r: r.inertia), cat(lambda r: r.inertia_scale),
+                 cat(lambda r: r.steps))
+
+
 class Splitter:
     """Evaluates and splits ``P`` (module docstring) of one model against one twin."""
 
@@ -133,7 +150,8 @@ class Splitter:
         steps = b.steps.reshape(N, per)[:, 0].copy()
         if self.with_mass:
             first = np.arange(N) * per
-            Mred = np.einsum("kvn,kvw,kwm->knm", b.J[first], b.M[first], b.J[first])
+            J = b.J[first]
+            Mred = np.swapaxes(J, 1, 2) @ b.M[first] @ J
             inertia = Mred - mass
             diag = np.sqrt(np.abs(np.diagonal(Mred, axis1=1, axis2=2)))
             inertia_scale = np.einsum("ki,kj->kij", diag, diag)
