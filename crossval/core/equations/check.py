@@ -167,11 +167,19 @@ def check_equations(system, params, mjcfs, *, states: int = STATES, along: int =
     from .. import scheduler
 
     start = time.perf_counter()
+    stages, mark = {}, [start]
+
+    def stage(name):
+        now = time.perf_counter()
+        stages[name] = now - mark[0]
+        mark[0] = now
     if refs is None:
         refs = references(system, params)
+    stage("references")
     spec: EquationSpec | None = system.equations(params, list(mjcfs), refs)
     if spec is None:
         return None
+    stage("models")
     samples = {}
     for model in spec.models:
         # one seed for every model: models of one mechanism that draw from one physical box
@@ -182,6 +190,7 @@ def check_equations(system, params, mjcfs, *, states: int = STATES, along: int =
     for model in spec.models:
         for twin in model.twins:
             groups.setdefault((model.family or model.label, twin.twin), []).append((model, twin))
+    stage("sampling")
     work = []
     for g, pairs in enumerate(groups.values()):
         count = max(len(samples[model.label]) for model, _ in pairs)
@@ -191,11 +200,13 @@ def check_equations(system, params, mjcfs, *, states: int = STATES, along: int =
     done = scheduler.raise_failed(scheduler.execute(
         work, jobs, (lambda key, value, s: progress(
             f"{len(value)} pairs, samples from {key[1]}")) if progress else None))
+    stage("evaluation")
     records: list[EquationRecord] = []
     for g, pairs in enumerate(groups.values()):
         runs = sorted(key for key in done if key[0] == g)
         for p, (model, twin) in enumerate(pairs):
             records += judge_pair(system.name, spec, model, twin,
                                   [done[k][p] for k in runs if done[k][p] is not None])
+    stage("judging")
     return EquationReport(system.name, records, states, along, seed, spec.box,
-                          time.perf_counter() - start)
+                          time.perf_counter() - start, stages_s=stages)

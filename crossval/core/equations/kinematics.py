@@ -188,7 +188,7 @@ class KinematicProbe:
             probe.put(*probe.flow(t, x, tau, xdot, s))
             mujoco.mj_differentiatePos(m, v, 1.0, p0, probe.d.qpos)
             return v.copy()
-        dq, bound, _ = stencil.best_step(rates, steps)
+        dq, bound, step = stencil.best_step(rates, steps)
         u = model.speeds_of(x)
         q0 = probe.qvel(t, model.set_speeds(x, np.zeros_like(u)), tau)
         scale = float(max(1.0, np.max(np.abs(qvel), initial=0.0)))
@@ -199,7 +199,7 @@ class KinematicProbe:
             # the closed-form velocity-product term against the map's own differences, carried
             # into speed units by the flow's time scale 1/(1 + largest rate) [s]
             closed = np.asarray(probe.twin.drift(t, x, tau, xdot), float)
-            fd, fd_bound, _ = probe.drift_differences(t, x, tau, xdot, steps)
+            fd, fd_bound, _ = probe.drift_differences(t, x, tau, xdot, (step,))
             time_scale = 1.0 / (1.0 + float(np.max(np.abs(xdot), initial=0.0)))
             out[DRIFT_CHECK] = float(np.max(np.abs(closed - fd), initial=0.0)) * time_scale
             bound = max(bound, float(np.max(fd_bound, initial=0.0)) * time_scale)

@@ -101,6 +101,9 @@ class EquationReport:
     box: str
     wall_s: float = 0.0
     skipped: list[str] = field(default_factory=list)
+    #: where the wall time went [s]: the reference runs, building the models, drawing the
+    #: states, evaluating them (on ``jobs`` processes), judging
+    stages_s: dict[str, float] = field(default_factory=dict)
 
     @property
     def passed(self) -> bool:
@@ -112,5 +115,6 @@ class EquationReport:
     def to_json(self) -> dict:
         return {"system": self.system, "states": self.states, "along": self.along,
                 "seed": self.seed, "box": self.box, "wall_s": self.wall_s,
+                "stages_s": dict(self.stages_s),
                 "passed": self.passed, "skipped": list(self.skipped),
                 "records": [r.to_json() for r in self.records]}

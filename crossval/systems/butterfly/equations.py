@@ -152,15 +152,23 @@ class _Reduced:
         self.dk = (lambda b: o.centre_path_speed_rate(b) / rho) if variant == "centre" else (
             lambda b: o.outline_speed_rate(b) / rho)
         self.arc = (o.centre_path_arc_length if variant == "centre" else o.outline_arc_length)
+        #: the rolling rule's arc and rate at the last beta (the structured states of one sample
+        #: share their configuration: the Fourier sums run once for them)
+        self._beta, self._arc_k = None, None
+
+    def _at(self, beta: float) -> tuple[float, float]:
+        if beta != self._beta:
+            self._beta, self._arc_k = beta, (float(self.arc(beta)), float(self.k(beta)))
+        return self._arc_k
 
     def _J4(self, x) -> tuple[np.ndarray, tuple]:
         o = self.out(x[0], x[1], x[2], x[3], *self.pv)
         _, _, _, _, _, _, j00, j01, j10, j11, _, _ = o
-        return np.array([[1.0, 0.0], [j00, j01], [j10, j11], [1.0, self.k(x[1])]]), o
+        return np.array([[1.0, 0.0], [j00, j01], [j10, j11], [1.0, self._at(x[1])[1]]]), o
 
     def put(self, model, data, t, x, tau) -> None:
         J4, o = self._J4(x)
-        phi = x[0] + float(self.arc(x[1])) / self.params.rho
+        phi = x[0] + self._at(x[1])[0] / self.params.rho
         self.lay.write(data, (x[0], o[0], o[1], phi), J4 @ x[2:4], tau)
 
     def jacobian(self, t, x, tau) -> np.ndarray:
