@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 
 from .core.equations import EquationModel, EquationSpec, Sample, TwinMap, evenly
+from .core.errors import ModelError
 
 BOX = ("configurations (and times) the scenarios' analytic runs visit; speeds and inputs "
        "uniform in the range those runs span, widened on each side by its width (at least 1 "
@@ -81,13 +82,24 @@ def _put(system, p, actuators, columns, model, data, t, x, tau) -> None:
     data.ctrl[actuators] = tau[columns]
 
 
-def _jacobian(system, p, m, t, x, tau) -> np.ndarray:
-    return np.asarray(system.state_map_jacobian(m, t, x, tau, p), float)
+def _shaped(system, path, field_name: str, value, shape: tuple) -> np.ndarray:
+    """A user's closed form as an array of ``shape``, or a ModelError naming the field."""
+    out = np.asarray(value, float)
+    if out.shape != shape:
+        raise ModelError(path, f"{system.name}: {field_name} returned shape {out.shape}, "
+                         f"expected {shape} (nv of the MJCF, and the model's independent speeds)")
+    return out
 
 
-def _drift(system, p, m, input_rates, t, x, tau, xdot) -> np.ndarray:
+def _jacobian(system, p, m, path, t, x, tau) -> np.ndarray:
+    return _shaped(system, path, "state_map_jacobian", system.state_map_jacobian(m, t, x, tau, p),
+                   (m.nv, len(system.model.state_names) - system.model.n_q))
+
+
+def _drift(system, p, m, path, input_rates, t, x, tau, xdot) -> np.ndarray:
     udot = input_rates(tau) if input_rates is not None else np.zeros(len(tau))
-    return np.asarray(system.state_map_drift(m, t, x, tau, p, xdot, udot), float)
+    return _shaped(system, path, "state_map_drift",
+                   system.state_map_drift(m, t, x, tau, p, xdot, udot), (m.nv,))
 
 
 def spec(system, params, mjcfs, refs) -> EquationSpec | None:
@@ -115,9 +127,9 @@ def spec(system, params, mjcfs, refs) -> EquationSpec | None:
         acts = [m.actuator(system.inputs[names[j]]).id for j in driven]
         devices = tuple(m.actuator(a).name for a in range(m.nu) if a not in acts)
         label = "mujoco" if i == 0 else f"mujoco_{Path(path).stem}"
-        jac = (partial(_jacobian, system, p, m) if system.state_map_jacobian is not None
-               else None)
-        drift = (partial(_drift, system, p, m, input_flow if pairs else None)
+        jac = (partial(_jacobian, system, p, m, Path(path))
+               if system.state_map_jacobian is not None else None)
+        drift = (partial(_drift, system, p, m, Path(path), input_flow if pairs else None)
                  if system.state_map_drift is not None else None)
         twins.append(TwinMap(label, Path(path), partial(_put, system, p, acts, driven),
                              jacobian=jac, drift=drift, devices=devices))

@@ -174,6 +174,17 @@ def test_a_users_closed_form_map_derivatives_are_checked(which):
     assert [t.name for t in state_map.flagged] == expected
 
 
+def test_a_closed_form_of_the_wrong_shape_is_refused_naming_the_field():
+    from dataclasses import replace
+
+    from crossval.core.errors import ModelError
+    system = replace(cart_pole.system("shape", cart_pole.hand()),
+                     state_map_jacobian=lambda model, t, x, u, p: np.eye(2)[:, :1])
+    with pytest.raises(ModelError, match=r"state_map_jacobian returned shape \(2, 1\), "
+                                         r"expected \(2, 2\)"):
+        _check(system, states=5, along=0, jobs=1)
+
+
 def test_results_do_not_depend_on_jobs_and_are_seeded():
     """With two processes each family's samples are split into runs evaluated apart (here
     two), then judged together: the records are those of one process, bit for bit."""
@@ -184,7 +195,8 @@ def test_results_do_not_depend_on_jobs_and_are_seeded():
     b = _check(system, states=250, along=5, jobs=2).to_json()
     for r in a["records"] + b["records"]:
         r.pop("wall_s")
-    a.pop("wall_s"), b.pop("wall_s")
+    for timing in ("wall_s", "stages_s"):
+        a.pop(timing), b.pop(timing)
     assert a == b
     c = _check(system, states=250, along=5, jobs=1, seed=7).to_json()
     assert c["records"][0]["residual_max"] != a["records"][0]["residual_max"]

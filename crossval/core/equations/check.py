@@ -197,9 +197,10 @@ def check_equations(system, params, mjcfs, *, states: int = STATES, along: int =
         for lo, hi in chunks(count, len(groups), jobs):
             work.append(scheduler.Job((g, lo), partial(_evaluate, pairs, samples, lo, hi),
                                       float(len(pairs) * (hi - lo))))
+    sizes = [len(pairs) for pairs in groups.values()]
     done = scheduler.raise_failed(scheduler.execute(
         work, jobs, (lambda key, value, s: progress(
-            f"{len(value)} pairs, samples from {key[1]}")) if progress else None))
+            f"{sizes[key[0]]} pairs, samples from {key[1]}")) if progress else None))
     stage("evaluation")
     records: list[EquationRecord] = []
     for g, pairs in enumerate(groups.values()):
