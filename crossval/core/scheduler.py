@@ -289,12 +289,25 @@ def _alone(jobs_list, i: int, needed: dict) -> tuple[Any, float]:
         try:
             value = future.result()
         except BrokenProcessPool:
-            for p in procs:
-                p.join(5)
-            code = next((p.exitcode for p in procs if p.exitcode), None)
-            value = (Failed(WorkerDied(code)), 0.0)
+            value = (Failed(WorkerDied(_exit_code(procs))), 0.0)
     except BaseException:
         _kill(pool)
         raise
     pool.shutdown(wait=True)
     return value
+
+
+def _exit_code(procs, wait_s: float = 5.0) -> int | None:
+    """The exit code of the dead worker among ``procs``, waiting up to ``wait_s`` for it.
+
+    The pool's own manager thread reaps its dead workers too: when it wins the race for the
+    status, a ``join`` here returns with ``exitcode`` still unset until that thread has
+    stored it, so the code is polled, not read once.
+    """
+    deadline = time.monotonic() + wait_s
+    while True:
+        for p in procs:
+            p.join(0.05)
+        code = next((p.exitcode for p in procs if p.exitcode), None)
+        if code is not None or time.monotonic() >= deadline:
+            return code
