@@ -134,11 +134,11 @@ def _evaluate(pairs, samples: dict[str, list[Sample]], lo: int, hi: int) -> list
 
 def chunks(count: int, groups: int, jobs: int, smallest: int = 100) -> list[tuple[int, int]]:
     """Consecutive runs ``[lo, hi)`` of ``count`` samples for one group: enough runs over all
-    ``groups`` for ``jobs`` processes to share the work evenly (two per process), none shorter
+    ``groups`` for ``jobs`` processes to share the work evenly (four per process), none shorter
     than ``smallest`` samples; one run with one process."""
     if jobs <= 1 or count <= 0:
         return [(0, count)]
-    n = max(1, min(-(-2 * jobs // groups), count // smallest))
+    n = max(1, min(-(-4 * jobs // groups), count // smallest))
     edges = np.linspace(0, count, n + 1).round().astype(int)
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
 
