@@ -5,6 +5,10 @@
 ``along`` states from each scenario's reference run, and for every (model, twin) pair
 records each equation's residual and terms (:mod:`.attribution`) and the kinematic checks
 (:mod:`.kinematics`).  A deliberately wrong model passes when its defect is named exactly.
+
+The states are evaluated on the processes in runs of consecutive samples (:func:`chunks`),
+each run of one family's pairs against one twin sharing MuJoCo's evaluations; each pair is
+then judged once from all its runs, so the records do not depend on the number of processes.
 """
 from __future__ import annotations
 
@@ -103,25 +107,19 @@ class _Naming:
 
 
 def judge_pair(system: str, spec: EquationSpec, model: EquationModel, twin,
-               chunks: list[Evaluated]) -> list[EquationRecord]:
-    """The records of one model against one twin from its evaluated samples, in order."""
+               runs: list[Evaluated]) -> list[EquationRecord]:
+    """The records of one model against one twin from its evaluated runs of samples, in order."""
     start = time.perf_counter()
-    parts = concatenate([c.parts for c in chunks])
-    kstates = [k for c in chunks for k in c.kinematic]
+    parts = concatenate([c.parts for c in runs])
+    kstates = [k for c in runs for k in c.kinematic]
     records = Attributor(system, model, twin.twin, spec.tolerance, _Naming(model, twin)).dynamics(
         parts, 0.0)
-    wall = sum(c.wall_s for c in chunks) + time.perf_counter() - start
+    wall = sum(c.wall_s for c in runs) + time.perf_counter() - start
     records = [replace(r, wall_s=wall) for r in records]
     records += kinematic_records(system, model, twin, kstates, wall)
     if model.expected is not None:
         records = expected_match(model, records)
     return records
-
-
-def check_pair(system: str, spec: EquationSpec, model: EquationModel, twin, samples,
-               shared: Shared | None = None) -> list[EquationRecord]:
-    """Records of one model against one twin over ``samples`` (in this process)."""
-    return judge_pair(system, spec, model, twin, [evaluate_pair(model, twin, samples, 0, shared)])
 
 
 def _evaluate(pairs, samples: dict[str, list[Sample]], lo: int, hi: int) -> list[Evaluated]:

@@ -153,17 +153,19 @@ class Shared:
 class Inputs:
     """Restores the inputs of an ``MjData`` to their values after ``mj_resetData``: the fields
     a state map writes and MuJoCo's position, velocity and actuation stages read (``time``,
-    ``qpos``, ``qvel``, ``act``, ``ctrl``, applied forces, mocap poses). Clearing the whole
+    ``qpos``, ``qvel``, ``act``, ``ctrl``, applied forces, mocap poses, active equalities, user
+    and plugin state). Clearing the whole
     data (``mj_resetData``) costs as much as a model's size (12 us for the butterfly's 3,862
     geoms); this costs a few array copies."""
 
     NAMES = ("qpos", "qvel", "act", "ctrl", "qfrc_applied", "xfrc_applied", "mocap_pos",
-             "mocap_quat")
+             "mocap_quat", "eq_active", "userdata", "plugin_state")
 
     def __init__(self, m: mujoco.MjModel, d: mujoco.MjData):
         mujoco.mj_resetData(m, d)
         self.d = d
-        self.views = [getattr(d, k) for k in self.NAMES if getattr(d, k).size]
+        arrays = (getattr(d, k, None) for k in self.NAMES)
+        self.views = [a for a in arrays if a is not None and a.size]
         self.defaults = [v.copy() for v in self.views]
 
     def reset(self) -> None:
