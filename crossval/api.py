@@ -214,7 +214,8 @@ class ModelSystem(System):
                 unit = self.units.get(obs, "")
                 metric = f"{obs}_max_abs" + (f"_{unit}" if unit else "")
                 out.append(Comparison("analytic", label, metric,
-                                      partial(_max_abs, "analytic", label, obs), tol))
+                                      partial(_max_abs, "analytic", label, obs), tol,
+                                      scale=partial(_motion, "analytic", obs)))
         return out
 
     def premises(self, params, scenario, runs):
@@ -282,6 +283,18 @@ def _study(name, params, path):
 
 def _max_abs(ref, cand, obs, runs):
     return max_abs(runs[ref], runs[cand], obs)
+
+
+def _motion(ref, obs, runs) -> float:
+    """How far the reference's observable moves from its first value (the metric's norm): the
+    error of a candidate that stayed where it started, which a tolerance must be below to mean
+    anything; infinite for an observable that never moves (a residual that should stay 0)."""
+    values = np.asarray(runs[ref][obs], float)
+    d = values - values[:1]
+    if d.ndim > 1:
+        d = np.linalg.norm(d.reshape(len(d), -1), axis=1)
+    moved = float(np.max(np.abs(d), initial=0.0))
+    return moved if moved > 0.0 else float("inf")
 
 
 def _premise(fn, label, runs):

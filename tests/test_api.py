@@ -84,6 +84,22 @@ def test_a_failed_premise_says_where_it_was_left():
     assert rec.verdict == "outside" and "left at t = " in rec.note
 
 
+@pytest.mark.parametrize("limit", [1e-6, 10.0])
+def test_a_tolerance_not_below_the_motion_it_bounds_cannot_pass(limit):
+    """The cart moves a few cm: 1e-6 m means something, 10 m would pass a twin that stayed put,
+    so that record fails and says why."""
+    from dataclasses import replace
+    base = cart_pole.system(f"loose_{limit:g}".replace(".", "p").replace("-", "m"),
+                            cart_pole.hand())
+    system = register(replace(base, tolerances={"x": Tolerance(limit, "test")}))
+    rec = next(r for r in run(system, jobs=1, checks=False).records if r.metric == "x_max_abs")
+    if limit < 1.0:
+        assert rec.passed and "did nothing" not in rec.note
+    else:
+        assert not rec.passed and "a candidate that did nothing would pass" in rec.note
+        assert rec.value < limit                    # the value alone would have passed
+
+
 def test_a_rate_input_is_fed_from_the_law():
     """A model input dX/dt drives no actuator: it is the rate of X's signal (the Ramp's slope
     at each period's sample instant; a held file's jump spread over the period)."""
