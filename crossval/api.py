@@ -293,6 +293,7 @@ def _motion(ref, obs, runs) -> float:
     d = values - values[:1]
     if d.ndim > 1:
         d = np.linalg.norm(d.reshape(len(d), -1), axis=1)
+    d = d[np.isfinite(d)]                    # a non-finite sample is judged by the metric itself
     moved = float(np.max(np.abs(d), initial=0.0))
     return moved if moved > 0.0 else float("inf")
 

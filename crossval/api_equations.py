@@ -21,11 +21,11 @@ from __future__ import annotations
 from functools import partial
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 from .core.equations import EquationModel, EquationSpec, Sample, TwinMap, evenly
 from .core.errors import ModelError
+from .core.mjcf import load_model
 
 BOX = ("configurations (and times) the scenarios' analytic runs visit; speeds and inputs "
        "uniform in the range those runs span, widened on each side by its width (at least 1 "
@@ -82,24 +82,27 @@ def _put(system, p, actuators, columns, model, data, t, x, tau) -> None:
     data.ctrl[actuators] = tau[columns]
 
 
-def _shaped(system, path, field_name: str, value, shape: tuple) -> np.ndarray:
-    """A user's closed form as an array of ``shape``, or a ModelError naming the field."""
+def _shaped(system, path, field_name: str, value, shape: tuple, t, x) -> np.ndarray:
+    """A user's closed form as a finite array of ``shape``, or a ModelError naming the field."""
     out = np.asarray(value, float)
     if out.shape != shape:
         raise ModelError(path, f"{system.name}: {field_name} returned shape {out.shape}, "
                          f"expected {shape} (nv of the MJCF, and the model's independent speeds)")
+    if not np.all(np.isfinite(out)):
+        raise ModelError(path, f"{system.name}: {field_name} returned a non-finite value at "
+                         f"t = {t:g} s, x = {np.round(np.asarray(x, float), 6).tolist()}")
     return out
 
 
 def _jacobian(system, p, m, path, t, x, tau) -> np.ndarray:
     return _shaped(system, path, "state_map_jacobian", system.state_map_jacobian(m, t, x, tau, p),
-                   (m.nv, len(system.model.state_names) - system.model.n_q))
+                   (m.nv, len(system.model.state_names) - system.model.n_q), t, x)
 
 
 def _drift(system, p, m, path, input_rates, t, x, tau, xdot) -> np.ndarray:
     udot = input_rates(tau) if input_rates is not None else np.zeros(len(tau))
     return _shaped(system, path, "state_map_drift",
-                   system.state_map_drift(m, t, x, tau, p, xdot, udot), (m.nv,))
+                   system.state_map_drift(m, t, x, tau, p, xdot, udot), (m.nv,), t, x)
 
 
 def spec(system, params, mjcfs, refs) -> EquationSpec | None:
@@ -122,7 +125,7 @@ def spec(system, params, mjcfs, refs) -> EquationSpec | None:
         return out
     twins = []
     for i, path in enumerate(mjcfs):
-        m = mujoco.MjModel.from_xml_path(str(path))
+        m = load_model(path)                 # the model the probe and to_mujoco see
         driven = [j for j, c in enumerate(names) if c in system.inputs]   # not the rate inputs
         acts = [m.actuator(system.inputs[names[j]]).id for j in driven]
         devices = tuple(m.actuator(a).name for a in range(m.nu) if a not in acts)

@@ -174,14 +174,52 @@ def test_a_users_closed_form_map_derivatives_are_checked(which):
     assert [t.name for t in state_map.flagged] == expected
 
 
-def test_a_closed_form_of_the_wrong_shape_is_refused_naming_the_field():
+def test_a_mass_matrix_that_depends_on_an_input_is_taken_at_each_input():
+    """A correct model whose inertia depends on a prescribed coordinate (an input): the structured
+    states at other inputs must use the mass matrix at their own inputs, or the configuration
+    and input parts are misnamed (they were, when the sample's was reused)."""
+    from crossval.core.equations import EquationModel, Sample, TwinMap
+    from crossval.core.equations.attribution import Attributor
+    from crossval.core.equations.spec import RELATIVE_TOLERANCE
+    from crossval.core.equations.structured import Splitter
+    I, m, k = 0.1 + 0.01, 0.5, 2.0          # the arm's and slider's inertia, the slider, spring
+
+    def mass(t, x, tau):
+        return np.array([[I + m * tau[0] ** 2]])
+
+    def rhs(t, x, tau):
+        return np.array([x[1], -k * x[0] / mass(t, x, tau)[0, 0]])
+
+    def put(model, data, t, x, tau):
+        data.qpos[:] = x[0], tau[0]
+        data.qvel[:] = x[1], 0.0
+    twin = TwinMap("mujoco", ROOT / "tests" / "data" / "prescribed_slide.xml", put)
+    model = EquationModel("slide", ("omega",), ("rad/s",), (1,), ("s",), rhs, (twin,),
+                          lambda rng: Sample(0.0, rng.normal(size=2), rng.normal(size=1)),
+                          mass_matrix=mass)
+    rng = np.random.default_rng(0)
+    splitter = Splitter(model, TwinProbe(model, twin))
+    parts = splitter.split([model.draw(rng) for _ in range(20)])
+    (record,) = Attributor("slide", model, "mujoco", RELATIVE_TOLERANCE, splitter).dynamics(parts,
+                                                                                          0.0)
+    assert record.passed and not record.flagged, [t.text for t in record.flagged]
+    assert record.value <= record.tolerance <= 1e-10       # the map is differenced: its bound
+
+
+@pytest.mark.parametrize("fault", ["shape", "nan"])
+def test_a_closed_form_of_the_wrong_shape_or_not_finite_is_refused_naming_the_field(fault):
     from dataclasses import replace
 
     from crossval.core.errors import ModelError
-    system = replace(cart_pole.system("shape", cart_pole.hand()),
-                     state_map_jacobian=lambda model, t, x, u, p: np.eye(2)[:, :1])
-    with pytest.raises(ModelError, match=r"state_map_jacobian returned shape \(2, 1\), "
-                                         r"expected \(2, 2\)"):
+    if fault == "shape":
+        system = replace(cart_pole.system("shape", cart_pole.hand()),
+                         state_map_jacobian=lambda model, t, x, u, p: np.eye(2)[:, :1])
+        match = r"state_map_jacobian returned shape \(2, 1\), expected \(2, 2\)"
+    else:
+        system = replace(cart_pole.system("nan", cart_pole.hand()),
+                         state_map_drift=lambda model, t, x, u, p, xdot, udot: np.full(2, np.nan))
+        match = r"state_map_drift returned a non-finite value at t = "
+    with pytest.raises(ModelError, match=match):
         _check(system, states=5, along=0, jobs=1)
 
 

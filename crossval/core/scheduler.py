@@ -308,6 +308,6 @@ def _exit_code(procs, wait_s: float = 5.0) -> int | None:
     while True:
         for p in procs:
             p.join(0.05)
-        code = next((p.exitcode for p in procs if p.exitcode), None)
-        if code is not None or time.monotonic() >= deadline:
-            return code
+        codes = [p.exitcode for p in procs if p.exitcode is not None]
+        if codes or time.monotonic() >= deadline:
+            return next((c for c in codes if c), codes[0] if codes else None)

@@ -8,7 +8,7 @@ import crossval.core.harness
 import crossval.sweep
 from crossval.core.mjcf import ALLOW_OUTSIDE
 
-from catalogue import Result, call
+from .catalogue import Result, call
 
 
 @pytest.fixture(autouse=True)

@@ -16,8 +16,8 @@ import crossval.core.harness
 import crossval.sweep
 
 from privileges import NOBODY, open_tmpdir, unprivileged  # noqa: E402
-from catalogue import (FAST_S, PLANAR, CONTACT, SPHERICLE, BUTTERFLY, RUN, SWEEP, call, message,
-                       refused, spec_variant, xml_variant, timestep)
+from .catalogue import (FAST_S, PLANAR, CONTACT, SPHERICLE, BUTTERFLY, RUN, SWEEP, call, message,
+                        refused, spec_variant, xml_variant, timestep)
 
 
 # ------------------------------------------------------------- NaN and inf in the model

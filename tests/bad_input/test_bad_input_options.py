@@ -15,7 +15,7 @@ import crossval.cli
 import crossval.core.harness
 import crossval.sweep
 
-from catalogue import (PLANAR, RUN, SWEEP, message, refused, spec_variant)
+from .catalogue import (PLANAR, RUN, SWEEP, message, refused, spec_variant)
 
 
 # -------------------------------------------------------- options: run, sweep, report, animate

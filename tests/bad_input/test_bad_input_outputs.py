@@ -20,8 +20,8 @@ import crossval.core.harness
 import crossval.sweep
 from crossval.core.outputs import MANIFEST, OutputFolder
 
-from catalogue import (FAST_S, PLANAR, RUN, SWEEP, COMMON, call, message, refused, snapshot,
-                       leftovers, _start, _staging, _finish, _interrupted)
+from .catalogue import (FAST_S, PLANAR, RUN, SWEEP, COMMON, call, message, refused, snapshot,
+                        leftovers, _start, _staging, _finish, _interrupted)
 
 
 # ---------------------------------------------------------------- sweeps: outputs and rows

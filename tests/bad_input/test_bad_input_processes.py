@@ -21,8 +21,8 @@ import crossval.core.harness
 import crossval.sweep
 from crossval.core.outputs import MANIFEST, OutputFolder
 
-from catalogue import (SWEEP, call, message, refused, snapshot, leftovers, _start, _finish,
-                       _children, _running, HANGING)
+from .catalogue import (SWEEP, call, message, refused, snapshot, leftovers, _start, _finish,
+                        _children, _running, HANGING)
 
 
 # ------------------------------------------------------- processes: orphans, locks, dead workers
@@ -162,7 +162,7 @@ def test_an_interrupt_at_any_point_ends_with_130_and_leaves_the_previous_result(
     args = ["sweep", "shell_pendulum", "--set", "pendulum.mass=1.5:2:2", "--jobs", "2", "--quiet",
             "--out", out]
     r = subprocess.run([sys.executable, "-c", INTERRUPTER, point, *map(str, args)],
-                       capture_output=True, text=True, timeout=300, cwd=out.parent)
+                        capture_output=True, text=True, timeout=300, cwd=out.parent)
     assert r.returncode == 130, (point, r.returncode, r.stderr)
     assert "Exception ignored" not in r.stderr and "Traceback" not in r.stderr
     after = snapshot(out)
@@ -184,7 +184,7 @@ def test_a_user_function_that_never_returns_is_stopped_by_the_side_timeout(tmp_p
     t0 = time.perf_counter()
     r = subprocess.run([sys.executable, "-m", "crossval.cli", "--systems", str(f), "run",
                         "hanging_turntable", "--jobs", "2", "--side-timeout", "3", "--quiet"],
-                       capture_output=True, text=True, timeout=300, cwd=tmp_path)
+                        capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert r.returncode == 2, r.stderr
     line = message(r.stderr)
     assert "still running after --side-timeout 3 s, in to_mujoco (" in line, line

@@ -164,6 +164,8 @@ def check_equations(system, params, mjcfs, *, states: int = STATES, along: int =
     """
     from .. import scheduler
 
+    if states < 1 or along < 0:
+        raise ValueError(f"states must be at least 1 and along at least 0, not {states}, {along}")
     start = time.perf_counter()
     stages, mark = {}, [start]
 

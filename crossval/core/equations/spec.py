@@ -160,8 +160,10 @@ class EquationModel:
         model's coordinates (:func:`evenly` picks the indices).
     mass_matrix : callable, optional
         ``mass_matrix(t, x, tau) -> M`` (n_speeds, n_speeds): the model's own mass matrix in its
-        independent speeds (equations ``M u' = f``). Without it the check compares
-        accelerations and cannot tell an inertia error from the others.
+        independent speeds (equations ``M u' = f``); a function of the time, the configuration
+        and the inputs (a prescribed coordinate may be one), not of the speeds: the check
+        evaluates it once per input vector of a sample's structured states. Without it the
+        check compares accelerations and cannot tell an inertia error from the others.
     with_speeds : callable, optional
         ``with_speeds(x, u) -> x'``: the state with its independent speeds replaced by ``u``
         (dependent rates recomputed); default: ``x[speed_index] = u``.

@@ -115,18 +115,30 @@ class Splitter:
             group.append(self._with(s, zu, e))
         return group + [self._with(s, u, zt), self._with(s, -u, zt)]
 
-    def split(self, samples: list[Sample]) -> Parts:
-        """Every sample's residual and its parts (module docstring).
+    def _group_mass(self, groups: list[list[Sample]]) -> np.ndarray:
+        """The model's mass matrix at every state of the groups: a function of the configuration,
+        time and inputs (an input may be a prescribed coordinate), not of the speeds, so it is
+        evaluated once per group and input vector."""
+        out = []
+        for group in groups:
+            by_tau: dict[bytes, np.ndarray] = {}
+            for s in group:
+                key = np.asarray(s.tau, float).tobytes()
+                if key not in by_tau:
+                    by_tau[key] = np.asarray(self.model.mass_matrix(s.t, s.x, s.tau), float)
+                out.append(by_tau[key])
+        return np.array(out, float)
 
-        The model's mass matrix is a function of the configuration and time: it is evaluated
-        once per sample and used for the sample's structured states too."""
+    def split(self, samples: list[Sample]) -> Parts:
+        """Every sample's residual and its parts (module docstring)."""
         model = self.model
         groups = [self._group(s) for s in samples]
         per = len(groups[0]) if groups else 0          # the sample and 3 + n_inputs states
         b = self.probe.grouped(groups)
         N, n = len(samples), len(model.speed_index)
-        mass = self._mass(samples) if self.with_mass else None
-        Pa, sa, ba = self.values(b, None if mass is None else np.repeat(mass, per, axis=0))
+        masses = self._group_mass(groups) if self.with_mass else None
+        mass = None if masses is None else masses[::per]
+        Pa, sa, ba = self.values(b, masses)
         Pa, sa, ba = Pa.reshape(N, per, n), sa.reshape(N, per, n), ba.reshape(N, per, n)
         P, scale, bound = Pa[:, 0], sa[:, 0], ba[:, 0]
         Ps, ss = Pa[:, 1:], sa[:, 1:]
