@@ -195,6 +195,7 @@ class TwinProbe:
         #: MuJoCo's evaluations shared with the other models of this model's family (None: alone)
         self.shared = shared
         self._jac_key, self._jac = None, None
+        self._speeds = np.asarray(model.speed_index, int)
 
     # -- the map -------------------------------------------------------------------------
     def put(self, t: float, x: np.ndarray, tau: np.ndarray) -> None:
@@ -317,7 +318,7 @@ class TwinProbe:
         t, x, tau = out.samples[k]
         x, tau = np.asarray(x, float), np.asarray(tau, float)
         xdot = np.asarray(model.rhs(t, x, tau), float)
-        out.udot[k] = xdot[list(model.speed_index)]
+        out.udot[k] = xdot[self._speeds]
         if J is None:
             jac = self.twin.jacobian
             J = jac(t, x, tau) if jac is not None else self.jacobian(t, x, tau)
@@ -353,9 +354,13 @@ class TwinProbe:
             jacobians: dict[bytes, np.ndarray] = {}
             for s in group:
                 key = np.asarray(s.tau, float).tobytes()
-                h = float(out.steps[first])
-                self._state_into(out, k, None if k == first or not h else (h,),
-                                 jacobians.get(key))
-                jacobians.setdefault(key, out.J[k])
+                if k == first:
+                    self._state_into(out, k, None, None)
+                    h = float(out.steps[first])
+                    steps = (h,) if h else None
+                else:
+                    self._state_into(out, k, steps, jacobians.get(key))
+                if key not in jacobians:
+                    jacobians[key] = out.J[k]
                 k += 1
         return out
