@@ -134,7 +134,8 @@ class ModelSystem(System):
     #: ``state_map_jacobian(model, t, x, u, p) -> J``, d qvel / d(independent speeds), shape
     #: (nv, n_speeds); ``state_map_drift(model, t, x, u, p, xdot, udot) -> a0`` (nv,), d qvel/dt
     #: along the model's rates ``xdot`` with the speeds held and the inputs moving at ``udot``
-    #: (zero for held inputs). The check compares each with the differences of ``to_mujoco``.
+    #: (zero for held inputs). The check compares each with the differences of ``to_mujoco``
+    #: (at every 20th state, in its "state map" record).
     state_map_jacobian: Callable[..., np.ndarray] | None = None
     state_map_drift: Callable[..., np.ndarray] | None = None
 
