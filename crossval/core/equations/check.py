@@ -22,7 +22,8 @@ import numpy as np
 from ..errors import SimulationError
 from .attribution import Attributor, expected_match
 from .kinematics import KinematicProbe, KinematicState, kinematic_records
-from .probe import Shared, TwinProbe
+from .mapped import Shared
+from .probe import TwinProbe
 from .records import EquationReport, EquationRecord
 from .spec import EquationModel, EquationSpec, Sample
 from .stencil import flow_steps
@@ -73,23 +74,22 @@ def evaluate_pair(model: EquationModel, twin, samples: list[Sample], offset: int
     """The states of ``samples`` (the ``offset``-th sample of the model's list first)."""
     start = time.perf_counter()
     probe = TwinProbe(model, twin, shared)
-    parts = Splitter(model, probe).split(samples)
+    parts, mapped = Splitter(model, probe).split_mapped(samples)
     bad = ~(np.all(np.isfinite(parts.residual), axis=1) & np.all(np.isfinite(parts.scale), axis=1))
     if np.any(bad):
         s = samples[int(np.argmax(bad))]
         raise SimulationError(twin.path, f"equations of {model.label}: a non-finite residual "
                               f"at t = {s.t:g} s, x = {np.round(s.x, 6).tolist()}")
     kin = KinematicProbe(probe)
-    kstates = []
-    for n, s in enumerate(samples):
-        if (offset + n) % MAP_EVERY == 0:
-            J = probe.jacobian(s.t, s.x, s.tau)
-            h = float(parts.steps[n])
-            steps = (h,) if h else flow_steps(
-                float(np.max(np.abs(model.rhs(s.t, s.x, s.tau)), initial=0.0)))
-            kstates.append(KinematicState(kin.constraints(s), *kin.state_map(s, J, steps)))
-        else:
-            kstates.append(KinematicState(kin.constraints(s), {}, 1.0, 0.0))
+    constraints = kin.constraints(mapped)
+    checked = [n for n in range(len(samples)) if (offset + n) % MAP_EVERY == 0]
+    candidates = []
+    for n in checked:
+        s, h = samples[n], float(parts.steps[n])
+        candidates.append((h,) if h else flow_steps(
+            float(np.max(np.abs(model.rhs(s.t, s.x, s.tau)), initial=0.0))))
+    maps = dict(zip(checked, kin.state_maps([samples[n] for n in checked], candidates)))
+    kstates = [KinematicState(c, *maps.get(n, ({}, 1.0, 0.0))) for n, c in enumerate(constraints)]
     return Evaluated(parts, kstates, time.perf_counter() - start)
 
 

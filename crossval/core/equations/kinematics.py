@@ -35,7 +35,8 @@ import mujoco
 import numpy as np
 
 from . import stencil
-from .probe import Inputs, TwinProbe
+from .mapped import Mapped, fields_of, from_put, lookup
+from .probe import TwinProbe
 from .spec import Sample
 
 _CONTACT_TYPES = {int(mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC),
@@ -71,7 +72,8 @@ class KinematicProbe:
         self.m.pair_margin[:] = twin.contact_distance
         self.m.pair_gap[:] = 0.0
         self.d = mujoco.MjData(self.m)
-        self._inputs = Inputs(self.m, self.d)
+        mujoco.mj_resetData(self.m, self.d)
+        self._views = fields_of(self.d)
         self.devices = []
         for name in twin.devices:
             i = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
@@ -79,26 +81,19 @@ class KinematicProbe:
                 raise ValueError(f"{twin.path}: no actuator {name!r} (named as a device)")
             self.devices.append((name, i))
 
-    def constraints(self, sample: Sample) -> dict[str, tuple[float, float]]:
-        """``{name: (velocity, allowance)}``: the largest |J_efc qvel| of each equality and near
-        contact (m/s; a contact's torsional and rolling rows in rad/s) and each device's
-        speed, with the part a contact's depth explains (below)."""
-        sh = self.probe.shared
-        m, d = self.m, self.d
-        if sh is not None:
-            key = sh.state_key("constraints", self.probe.twin, *sample)
-            if key in sh.by_state:
-                return sh.by_state[key]
-        self._inputs.reset()
-        d.time = sample.t
-        self.probe.twin.put(m, d, sample.t, sample.x, sample.tau)
-        if sh is None:
-            return self._constraints()
-        mapped = sh.mapped_key("constraints", d)
-        if mapped not in sh.by_mapped:
-            sh.by_mapped[mapped] = self._constraints()
-        sh.by_state[key] = sh.by_mapped[mapped]
-        return sh.by_state[key]
+    def constraints(self, mapped: Mapped) -> list[dict[str, tuple[float, float]]]:
+        """Per mapped state, ``{name: (velocity, allowance)}``: the largest |J_efc qvel| of each
+        equality and near contact (m/s; a contact's torsional and rolling rows in rad/s) and
+        each device's speed, with the part a contact's depth explains (below). States a model
+        of the same family mapped to before, bit for bit, are not evaluated again."""
+        def compute(index):
+            out = np.empty(len(index), object)
+            for i, k in enumerate(index):
+                mapped.write(k, self._views, self.d)
+                out[i] = self._constraints()
+            return (out,)
+        return list(lookup(self.probe.shared, "constraints", mapped.rows(), compute,
+                           (np.empty(0, object),))[0])
 
     def _constraints(self) -> dict[str, tuple[float, float]]:
         """The constraint velocities of the state the map has just written into ``self.d``."""
@@ -165,45 +160,76 @@ class KinematicProbe:
             w += sign * (jr @ d.qvel)
         return v, w
 
-    def state_map(self, sample: Sample, J: np.ndarray, steps) -> tuple[dict[str, float], float, float]:
-        """``({check: residual}, scale, bound)`` of the map's self-consistency at ``sample``."""
-        sh = self.probe.shared
-        if sh is None:
-            return self._state_map(sample, J, steps)
-        key = sh.state_key("map", self.probe.twin, *sample)
-        if key not in sh.by_state:
-            sh.by_state[key] = self._state_map(sample, J, steps)
-        return sh.by_state[key]
-
-    def _state_map(self, sample: Sample, J: np.ndarray, steps):
+    def state_maps(self, samples: list[Sample], candidates: list
+                   ) -> list[tuple[dict[str, float], float, float]]:
+        """Per sample, ``({check: residual}, scale, bound)`` of the map's self-consistency
+        (``candidates[r]``: the flow step candidates of sample ``r``), and of the model's and
+        the map's many-state forms with their one-state forms where they have them."""
         probe, model = self.probe, self.probe.model
-        t, x, tau = sample
-        xdot = np.asarray(model.rhs(t, x, tau), float)
-        qvel = probe.qvel(t, x, tau)
-        p0 = probe.d.qpos.copy()
-        m = probe.m
-        v = np.empty(m.nv)
-
-        def rates(s):
-            probe.put(*probe.flow(t, x, tau, xdot, s))
-            mujoco.mj_differentiatePos(m, v, 1.0, p0, probe.d.qpos)
-            return v.copy()
-        dq, bound, step = stencil.best_step(rates, steps)
-        u = model.speeds_of(x)
-        q0 = probe.qvel(t, model.set_speeds(x, np.zeros_like(u)), tau)
-        scale = float(max(1.0, np.max(np.abs(qvel), initial=0.0)))
-        out = {"qvel is the rate of qpos": float(np.max(np.abs(dq - qvel), initial=0.0)),
-               "qvel affine in the speeds": float(np.max(np.abs(qvel - J @ u - q0), initial=0.0))}
-        bound = float(np.max(bound, initial=0.0))
+        R, nv = len(samples), probe.m.nv
+        T = np.array([s.t for s in samples], float)
+        X = np.array([np.asarray(s.x, float) for s in samples], float).reshape(R, -1)
+        TAU = np.array([np.asarray(s.tau, float) for s in samples], float).reshape(
+            R, len(model.inputs))
+        XDOT = model.rhs_rows(T, X, TAU)
+        qvel = probe.qvels(T, X, TAU)
+        dq, bound, step = stencil.best_rows(probe.along_flow(T, X, TAU, XDOT, "qpos"),
+                                            candidates, nv)
+        U = X[:, list(model.speed_index)]
+        q0 = probe.qvels(T, model.set_speeds_many(X, np.zeros_like(U)), TAU)
+        J = probe.jacobians(T, X, TAU)
+        scale = np.maximum(1.0, np.max(np.abs(qvel), axis=1, initial=0.0))
+        out = {"qvel is the rate of qpos": _largest(dq - qvel),
+               "qvel affine in the speeds": _largest(qvel - np.einsum("kvn,kn->kv", J, U) - q0)}
+        bound = np.max(bound, axis=1, initial=0.0)
         if probe.twin.drift is not None:
             # the closed-form velocity-product term against the map's own differences, carried
             # into speed units by the flow's time scale 1/(1 + largest rate) [s]
-            closed = np.asarray(probe.twin.drift(t, x, tau, xdot), float)
-            fd, fd_bound, _ = probe.drift_differences(t, x, tau, xdot, (step,))
-            time_scale = 1.0 / (1.0 + float(np.max(np.abs(xdot), initial=0.0)))
-            out[DRIFT_CHECK] = float(np.max(np.abs(closed - fd), initial=0.0)) * time_scale
-            bound = max(bound, float(np.max(fd_bound, initial=0.0)) * time_scale)
-        return out, scale, bound
+            closed = probe.drifts(T, X, TAU, XDOT, None)[0]
+            fd, fd_bound, _ = probe.drift_differences(T, X, TAU, XDOT, [(h,) for h in step])
+            time_scale = 1.0 / (1.0 + np.max(np.abs(XDOT), axis=1, initial=0.0))
+            out[DRIFT_CHECK] = _largest(closed - fd) * time_scale
+            bound = np.maximum(bound, np.max(fd_bound, axis=1, initial=0.0) * time_scale)
+        for name, relative in self._many_forms(T, X, TAU, XDOT).items():
+            out[name] = relative * scale         # the record divides by the scale again
+        return [({k: float(v[r]) for k, v in out.items()}, float(scale[r]), float(bound[r]))
+                for r in range(R)]
+
+    def _many_forms(self, T, X, TAU, XDOT) -> dict[str, np.ndarray]:
+        """Each many-state form against its one-state form, per row, relative to the largest
+        value compared: ``rhs_many``, ``mass_matrix_many``, ``put_many``."""
+        probe, model = self.probe, self.probe.model
+        out = {}
+        rows = list(zip(T, X, TAU))
+        if model.rhs_many is not None:
+            one = np.array([np.asarray(model.rhs(t, x, tau), float) for t, x, tau in rows])
+            out[MANY_FORMS["rhs"]] = _relative(XDOT, one.reshape(XDOT.shape))
+        if model.mass_matrix_many is not None and model.mass_matrix is not None:
+            many = model.mass_rows(T, X, TAU)
+            one = np.array([np.asarray(model.mass_matrix(t, x, tau), float) for t, x, tau in rows])
+            out[MANY_FORMS["mass"]] = _relative(many.reshape(len(T), -1),
+                                                one.reshape(len(T), -1))
+        if probe.twin.put_many is not None:
+            many = probe.mapped(T, X, TAU)
+            one = from_put(probe._inputs, probe.twin.put, probe.m, T, X, TAU)
+            out[MANY_FORMS["put"]] = _relative(many.rows(), one.rows())
+        return out
+
+
+def _largest(v: np.ndarray) -> np.ndarray:
+    """The largest magnitude of each row."""
+    return np.max(np.abs(v), axis=1, initial=0.0)
+
+
+def _relative(many: np.ndarray, one: np.ndarray) -> np.ndarray:
+    """Per row, ``max |many - one| / max(1, max |one|)``."""
+    return _largest(many - one) / np.maximum(1.0, _largest(one))
+
+
+#: the map checks of the many-state forms, where a model or a twin has them (a speed-up that
+#: must give what the one-state forms give: compared relative to the largest value, at least 1)
+MANY_FORMS = {"rhs": "rhs_many matches rhs", "mass": "mass_matrix_many matches mass_matrix",
+              "put": "put_many matches put"}
 
 
 #: the name of the map check of a closed-form velocity-product term (where a system gives one)

@@ -29,7 +29,8 @@ import numpy as np
 
 from ..mjcf import load_model
 from . import stencil
-from .spec import EquationModel, Sample, TwinMap
+from .mapped import Inputs, Mapped, Shared, Terms, from_many, from_put
+from .spec import EquationModel, TwinMap
 
 
 @dataclass
@@ -51,7 +52,6 @@ class Batch:
     ``bias``, ``passive``, ``actuator`` (N, nv); ``steps`` (N,) the flow steps used.
     """
 
-    samples: list[Sample]
     udot: np.ndarray
     J: np.ndarray
     a0: np.ndarray
@@ -125,79 +125,25 @@ def inertia_floor(scale: np.ndarray, M_reduced: np.ndarray, power: float = 0.5) 
     return np.maximum(scale, d * np.max(scale / d, axis=1, keepdims=True))
 
 
-class Shared:
-    """MuJoCo's evaluations shared by the models of one family checked against one twin.
-
-    Looked up first by the model's own state and map (a model and its deliberately wrong
-    variant in the same coordinates: no map call at all), then by the mapped MuJoCo state
-    (``time, qpos, qvel, ctrl, act, qfrc_applied``: the formulations of one mechanism, drawn at
-    the same physical states, map to the same MuJoCo state bit for bit).
-    """
-
-    def __init__(self):
-        self.by_state: dict = {}
-        self.by_mapped: dict = {}
-
-    @staticmethod
-    def state_key(kind: str, twin, t, x, tau) -> tuple:
-        return (kind, id(twin), float(t), np.asarray(x, float).tobytes(),
-                np.asarray(tau, float).tobytes())
-
-    @staticmethod
-    def mapped_key(kind: str, d) -> tuple:
-        return (kind, d.time, d.qpos.tobytes(), d.qvel.tobytes(), d.ctrl.tobytes(),
-                d.act.tobytes(), d.qfrc_applied.tobytes(), d.mocap_pos.tobytes(),
-                d.mocap_quat.tobytes())
-
-
-class Inputs:
-    """Restores the inputs of an ``MjData`` to their values after ``mj_resetData``: the fields
-    a state map writes and MuJoCo's position, velocity and actuation stages read (``time``,
-    ``qpos``, ``qvel``, ``act``, ``ctrl``, applied forces, mocap poses, active equalities, user
-    and plugin state). Clearing the whole
-    data (``mj_resetData``) costs as much as a model's size (12 us for the butterfly's 3,862
-    geoms); this costs a few array copies."""
-
-    NAMES = ("qpos", "qvel", "act", "ctrl", "qfrc_applied", "xfrc_applied", "mocap_pos",
-             "mocap_quat", "eq_active", "userdata", "plugin_state")
-
-    def __init__(self, m: mujoco.MjModel, d: mujoco.MjData):
-        mujoco.mj_resetData(m, d)
-        self.d = d
-        arrays = (getattr(d, k, None) for k in self.NAMES)
-        self.views = [a for a in arrays if a is not None and a.size]
-        self.defaults = [v.copy() for v in self.views]
-
-    def reset(self) -> None:
-        self.d.time = 0.0
-        for view, value in zip(self.views, self.defaults):
-            view[...] = value
-
-
 class TwinProbe:
-    """One analytic model and one twin: MuJoCo's projected equations at the model's states."""
+    """One analytic model and one twin: MuJoCo's projected equations at the model's states.
+
+    The states come as rows (``T`` (K,), ``X`` (K, n_x), ``TAU`` (K, n_inputs)); every step is
+    taken over all rows at once where the model and the map allow it (``rhs_many``,
+    ``put_many``), else state by state through ``rhs`` and ``put``.
+    """
 
     def __init__(self, model: EquationModel, twin: TwinMap, shared: Shared | None = None):
         self.model, self.twin = model, twin
         self.m = load_model(twin.path)
         self.d = mujoco.MjData(self.m)
         self._inputs = Inputs(self.m, self.d)
-        #: the data MuJoCo's terms are computed on: its position stages are those of the last
-        #: configuration (qpos, mocap, time), kept while the configuration does not change
-        self._dyn = mujoco.MjData(self.m)
-        self._dyn_key = None
-        self._M = np.zeros((self.m.nv, self.m.nv))
-        # the arrays of both datas, fetched once (each attribute access builds a new view)
-        names = ("qpos", "qvel", "ctrl", "act", "qfrc_applied", "xfrc_applied", "mocap_pos",
-                 "mocap_quat", "qfrc_bias", "qfrc_passive", "qfrc_actuator")
-        self._v = {k: getattr(self.d, k) for k in names}
-        self._w = {k: getattr(self._dyn, k) for k in names}
+        self._terms = Terms(self.m, twin.path)
         #: MuJoCo's evaluations shared with the other models of this model's family (None: alone)
         self.shared = shared
-        self._jac_key, self._jac = None, None
         self._speeds = np.asarray(model.speed_index, int)
 
-    # -- the map -------------------------------------------------------------------------
+    # -- the map, one state ------------------------------------------------------------------
     def put(self, t: float, x: np.ndarray, tau: np.ndarray) -> None:
         self._inputs.reset()
         self.d.time = t
@@ -208,159 +154,149 @@ class TwinProbe:
         return self.d.qvel.copy()
 
     def jacobian(self, t, x, tau) -> np.ndarray:
-        """``J = d qvel / d u`` (nv, n_speeds): the system's closed form, else differences of
+        """``J = d qvel / d u`` (nv, n_speeds) at one state (:meth:`jacobians`)."""
+        return self.jacobians(np.array([t], float), np.asarray(x, float)[None],
+                              np.asarray(tau, float).reshape(1, -1))[0]
+
+    # -- the map, many states ----------------------------------------------------------------
+    def mapped(self, T, X, TAU) -> Mapped:
+        """What the map writes at every row (``put_many`` where the twin has it)."""
+        if self.twin.put_many is not None:
+            got = self.twin.put_many(self.m, T, X, TAU)
+            return from_many(self._inputs, got, T, str(self.twin.path))
+        return from_put(self._inputs, self.twin.put, self.m, T, X, TAU)
+
+    def qvels(self, T, X, TAU) -> np.ndarray:
+        return np.asarray(self.mapped(T, X, TAU).fields["qvel"], float)
+
+    def jacobians(self, T, X, TAU) -> np.ndarray:
+        """``J = d qvel / d u`` (K, nv, n_speeds): the system's closed form, else differences of
         the map in each speed, taken at zero speeds (exact to rounding for a map affine in the
-        speeds, as a state map is; :mod:`.kinematics` checks the affinity). A differenced J is
-        kept for the configuration, time and inputs it belongs to: the structured states of a
-        sample share it."""
+        speeds, as a state map is; :mod:`.kinematics` checks the affinity)."""
+        model, K, nv = self.model, len(T), self.m.nv
+        n = len(self._speeds)
         if self.twin.jacobian is not None:
-            return np.asarray(self.twin.jacobian(t, x, tau), float)
-        model = self.model
-        u = model.speeds_of(x)
-        x0 = model.set_speeds(x, np.zeros_like(u))
-        key = (float(t), x0.tobytes(), np.asarray(tau, float).tobytes())
-        if self._jac_key == key:
-            return self._jac
-        base = self.qvel(t, x0, tau)
-        J = np.empty((self.m.nv, len(u)))
-        for j in range(len(u)):
-            e = np.zeros_like(u)
-            e[j] = 1.0
-            J[:, j] = self.qvel(t, model.set_speeds(x, e), tau) - base
-        self._jac_key, self._jac = key, J
-        return J
+            out = np.empty((K, nv, n))
+            for k in range(K):
+                out[k] = self.twin.jacobian(T[k], X[k], TAU[k])
+            return out
+        blocks = [model.set_speeds_many(X, np.zeros((K, n)))]
+        for j in range(n):
+            e = np.zeros((K, n))
+            e[:, j] = 1.0
+            blocks.append(model.set_speeds_many(X, e))
+        q = self.qvels(np.tile(T, n + 1), np.concatenate(blocks), np.tile(TAU, (n + 1, 1)))
+        q = q.reshape(n + 1, K, nv)
+        return np.stack([q[1 + j] - q[0] for j in range(n)], axis=2)
 
-    def flow(self, t, x, tau, xdot, s) -> tuple[float, np.ndarray, np.ndarray]:
-        """Time, state and inputs after ``s`` seconds along the flow at held speeds (first order
-        in the coordinates: enough for a first derivative); inputs held, or moved along their
-        own rates where the model has them (``input_flow``)."""
+    def flows(self, T, X, TAU, XDOT, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Times, states and inputs after ``s`` (K,) seconds along the flow at held speeds
+        (first order in the coordinates: enough for a first derivative); inputs held, or moved
+        along their own rates where the model has them (``input_flow``)."""
         model = self.model
+        s = np.asarray(s, float)
         if model.input_flow is not None:
-            tau = np.asarray(tau, float) + s * np.asarray(model.input_flow(tau), float)
-        return t + s, model.set_speeds(np.asarray(x, float) + s * np.asarray(xdot, float),
-                                       model.speeds_of(x)), tau
+            rates = np.array([np.asarray(model.input_flow(tau), float) for tau in TAU], float)
+            TAU = np.asarray(TAU, float) + s[:, None] * rates.reshape(np.shape(TAU))
+        U = np.asarray(X, float)[:, self._speeds]
+        return T + s, model.set_speeds_many(np.asarray(X, float) + s[:, None] * XDOT, U), TAU
 
-    def drift(self, t, x, tau, xdot, steps) -> tuple[np.ndarray, np.ndarray, float]:
-        """``(a0, bound, step)``: ``d qvel/dt`` along the flow at held speeds and inputs."""
+    def along_flow(self, T, X, TAU, XDOT, of: str = "qvel"):
+        """``central_at(rows, h)`` for :func:`.stencil.best_rows`: the tenth-order derivative of
+        the mapped ``qvel`` (or, ``of="qpos"``, of ``qpos`` through ``mj_differentiatePos``)
+        along the flow."""
+        m = self.m
+
+        def central_at(rows, h):
+            R = len(rows)
+            s = np.concatenate([sign * k * h for k in stencil.POINTS for sign in (1.0, -1.0)])
+            reps = 2 * len(stencil.POINTS)
+            t, x, tau = self.flows(np.tile(T[rows], reps), np.tile(X[rows], (reps, 1)),
+                                   np.tile(TAU[rows], (reps, 1)), np.tile(XDOT[rows], (reps, 1)),
+                                   s)
+            got = self.mapped(t, x, tau)
+            if of == "qvel":
+                f = np.asarray(got.fields["qvel"], float)
+            else:
+                base = np.asarray(self.mapped(T[rows], X[rows], TAU[rows]).fields["qpos"], float)
+                qpos = np.asarray(got.fields["qpos"], float)
+                f = np.empty((len(qpos), m.nv))
+                for i in range(len(qpos)):
+                    mujoco.mj_differentiatePos(m, f[i], 1.0, base[i % R], qpos[i])
+            f = f.reshape(len(stencil.POINTS), 2, R, -1)
+            at = {k: (f[i, 0], f[i, 1]) for i, k in enumerate(stencil.POINTS)}
+            return stencil.central_rows(at, h)
+        return central_at
+
+    def drifts(self, T, X, TAU, XDOT, candidates) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(a0, bound, step)`` (K, nv), (K, nv), (K,): ``d qvel/dt`` along the flow at held
+        speeds and inputs; the system's closed form (bound and step 0), else central differences
+        of the map with the best of row ``k``'s ``candidates[k]`` steps."""
+        K, nv = len(T), self.m.nv
         if self.twin.drift is not None:
-            a0 = np.asarray(self.twin.drift(t, x, tau, xdot), float)
-            return a0, np.zeros_like(a0), 0.0
-        return self.drift_differences(t, x, tau, xdot, steps)
+            a0 = np.empty((K, nv))
+            for k in range(K):
+                a0[k] = self.twin.drift(T[k], X[k], TAU[k], XDOT[k])
+            return a0, np.zeros((K, nv)), np.zeros(K)
+        return self.drift_differences(T, X, TAU, XDOT, candidates)
 
-    def drift_differences(self, t, x, tau, xdot, steps) -> tuple[np.ndarray, np.ndarray, float]:
-        """``(a0, bound, step)`` by central differences of the map along the flow, whether or not
-        the system has a closed form (the map check compares the two)."""
-        def qvel_at(s):
-            return self.qvel(*self.flow(t, x, tau, xdot, s))
-        return stencil.best_step(qvel_at, steps)
+    def drift_differences(self, T, X, TAU, XDOT, candidates):
+        """:meth:`drifts` by the map's differences, whether or not the system has a closed form
+        (the map check compares the two)."""
+        return stencil.best_rows(self.along_flow(T, X, TAU, XDOT), candidates, self.m.nv)
 
-    # -- MuJoCo's terms ---------------------------------------------------------------------
+    # -- MuJoCo's terms ----------------------------------------------------------------------
     def forces(self, t, x, tau) -> Forces:
-        """MuJoCo's inertia and forces at the mapped state (no collision, no constraints)."""
-        out = Forces(np.empty((self.m.nv, self.m.nv)), *(np.empty(self.m.nv) for _ in range(3)))
-        self._forces_into(t, np.asarray(x, float), np.asarray(tau, float), out.M, out.bias,
-                          out.passive, out.actuator)
-        return out
+        """MuJoCo's inertia and forces at one mapped state (no collision, no constraints)."""
+        got = self._terms.at(self.mapped(np.array([t], float), np.asarray(x, float)[None],
+                                         np.asarray(tau, float).reshape(1, -1)))
+        return Forces(*(v[0] for v in got))
 
-    def _forces_into(self, t, x, tau, M, bias, passive, actuator) -> None:
-        """MuJoCo's terms at the mapped state, written into the given rows (the hot path)."""
-        sh = self.shared
-        if sh is not None:
-            key = sh.state_key("forces", self.twin, t, x, tau)
-            hit = sh.by_state.get(key)
-            if hit is not None:
-                M[:], bias[:], passive[:], actuator[:] = hit
-                return
-        m, d, dd, v, w = self.m, self.d, self._dyn, self._v, self._w
-        self.put(t, x, tau)
-        if sh is not None:
-            mapped = sh.mapped_key("forces", d)
-            hit = sh.by_mapped.get(mapped)
-            if hit is not None:
-                sh.by_state[key] = hit
-                M[:], bias[:], passive[:], actuator[:] = hit
-                return
-        if self._dyn_key != d.time or not np.array_equal(w["qpos"], v["qpos"]) or (
-                m.nmocap and not (np.array_equal(w["mocap_pos"], v["mocap_pos"])
-                                  and np.array_equal(w["mocap_quat"], v["mocap_quat"]))):
-            dd.time = d.time
-            w["qpos"][:], w["mocap_pos"][:], w["mocap_quat"][:] = v["qpos"], v["mocap_pos"], v["mocap_quat"]
-            mujoco.mj_kinematics(m, dd)
-            mujoco.mj_comPos(m, dd)
-            mujoco.mj_tendon(m, dd)
-            mujoco.mj_makeM(m, dd)
-            mujoco.mj_transmission(m, dd)
-            mujoco.mj_fullM(m, dd, self._M)
-            self._dyn_key = d.time
-        if v["xfrc_applied"].any():
-            raise ValueError(f"{self.twin.path}: the state map set xfrc_applied; put applied "
-                             "forces into the model's equations, not into the map")
-        w["qvel"][:], w["ctrl"][:], w["act"][:] = v["qvel"], v["ctrl"], v["act"]
-        w["qfrc_applied"][:] = v["qfrc_applied"]
-        mujoco.mj_fwdVelocity(m, dd)
-        mujoco.mj_fwdActuation(m, dd)
-        M[:], bias[:], actuator[:] = self._M, w["qfrc_bias"], w["qfrc_actuator"]
-        np.add(w["qfrc_passive"], w["qfrc_applied"], out=passive)
-        if sh is not None:
-            sh.by_state[key] = sh.by_mapped[mapped] = (M.copy(), bias.copy(), passive.copy(),
-                                                        actuator.copy())
+    def evaluate(self, T, X, TAU, group: np.ndarray, candidates=None) -> tuple[Batch, Mapped]:
+        """MuJoCo's side at every row, and what the map wrote there.
 
-    def _empty(self, samples: list[Sample]) -> Batch:
-        N, n, nv = len(samples), len(self.model.speed_index), self.m.nv
-        return Batch(list(samples), np.empty((N, n)), np.empty((N, nv, n)), np.zeros((N, nv)),
-                     np.zeros((N, nv)), np.empty((N, nv, nv)), np.empty((N, nv)),
-                     np.empty((N, nv)), np.empty((N, nv)), np.zeros(N))
-
-    def _state_into(self, out: Batch, k: int, steps, J: np.ndarray | None) -> None:
-        """Row ``k`` of ``out`` at its sample; ``steps``: the flow step candidates (None: from
-        the sample's own rates); ``J``: the map's Jacobian when already known."""
-        model = self.model
-        t, x, tau = out.samples[k]
-        x, tau = np.asarray(x, float), np.asarray(tau, float)
-        xdot = np.asarray(model.rhs(t, x, tau), float)
-        out.udot[k] = xdot[self._speeds]
-        if J is None:
-            jac = self.twin.jacobian
-            J = jac(t, x, tau) if jac is not None else self.jacobian(t, x, tau)
-        out.J[k] = J
-        if self.twin.drift is not None:
-            out.a0[k] = self.twin.drift(t, x, tau, xdot)
-        else:
-            st = steps if steps is not None else \
-                stencil.flow_steps(float(np.max(np.abs(xdot), initial=0.0)))
-            out.a0[k], out.a0_bound[k], out.steps[k] = self.drift(t, x, tau, xdot, st)
-        self._forces_into(t, x, tau, out.M[k], out.bias[k], out.passive[k], out.actuator[k])
-
-    def batch(self, samples: list[Sample], steps: list | None = None) -> Batch:
-        """MuJoCo's side at every sample; ``steps[k]``: the flow step candidates of sample ``k``
-        (default: chosen from the sample's own rates)."""
-        out = self._empty(samples)
-        for k in range(len(samples)):
-            self._state_into(out, k, steps[k] if steps is not None else None, None)
-        return out
-
-    def grouped(self, groups: list[list[Sample]]) -> Batch:
-        """MuJoCo's side at the states of each group, stacked group after group.
-
-        The states of one group share their configuration and time (one sample and the states
-        the split derives from it, :mod:`.structured`): MuJoCo's position stages run once per
-        group, the map's Jacobian once per group and inputs (it is independent of the speeds),
-        and the group's first state chooses the flow step the others use.
+        ``group`` (K,) numbers the rows that share their configuration and time (one sample and
+        the states the split derives from it, :mod:`.structured`), consecutive rows: the map's
+        Jacobian is taken once per group and input vector (it is independent of the speeds), and
+        the group's first row chooses the flow step the others use. ``candidates[k]``: the flow
+        step candidates of row ``k`` instead (a sequence of steps each).
         """
-        out = self._empty([s for g in groups for s in g])
-        k = 0
-        for group in groups:
-            first = k
-            jacobians: dict[bytes, np.ndarray] = {}
-            for s in group:
-                key = np.asarray(s.tau, float).tobytes()
-                if k == first:
-                    self._state_into(out, k, None, None)
-                    h = float(out.steps[first])
-                    steps = (h,) if h else None
-                else:
-                    self._state_into(out, k, steps, jacobians.get(key))
-                if key not in jacobians:
-                    jacobians[key] = out.J[k]
-                k += 1
-        return out
+        model = self.model
+        XDOT = model.rhs_rows(T, X, TAU)
+        udot = XDOT[:, self._speeds]
+        first, inverse = distinct(group, TAU)
+        J = self.jacobians(T[first], X[first], TAU[first])[inverse]
+        if self.twin.drift is not None:
+            a0, bound, steps = self.drifts(T, X, TAU, XDOT, None)
+        else:
+            if candidates is None:
+                candidates = self._group_steps(T, X, TAU, XDOT, group)
+            a0, bound, steps = self.drift_differences(T, X, TAU, XDOT, candidates)
+        mapped = self.mapped(T, X, TAU)
+        M, bias, passive, actuator = self._terms.at(mapped, self.shared)
+        return Batch(udot, J, a0, bound, M, bias, passive, actuator, steps), mapped
+
+    def _group_steps(self, T, X, TAU, XDOT, group) -> list:
+        """Each row's flow step candidates: the group's first row chooses among those of its own
+        rates (:func:`.stencil.flow_steps`), the others use its choice."""
+        heads = np.flatnonzero(np.r_[True, group[1:] != group[:-1]])
+        own = [stencil.flow_steps(float(np.max(np.abs(XDOT[k]), initial=0.0))) for k in heads]
+        _, _, h = self.drift_differences(T[heads], X[heads], TAU[heads], XDOT[heads], own)
+        chosen = np.repeat(h, np.diff(np.r_[heads, len(group)]))
+        return [(float(c),) for c in chosen]
+
+
+def distinct(group: np.ndarray, TAU: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(first, inverse)``: the first row of each distinct (group, input vector), in the order
+    of the rows, and each row's index into those (input vectors told apart bit for bit)."""
+    K = len(group)
+    if K == 0:
+        return np.zeros(0, int), np.zeros(0, int)
+    key = np.ascontiguousarray(np.column_stack([np.asarray(group, np.int64).view(np.float64),
+                                                np.asarray(TAU, float).reshape(K, -1)]))
+    rows = key.view(np.dtype((np.void, key.dtype.itemsize * key.shape[1]))).ravel()
+    _, index, inv = np.unique(rows, return_index=True, return_inverse=True)
+    order = np.argsort(index)
+    rank = np.empty(len(index), int)
+    rank[order] = np.arange(len(index))
+    return index[order], rank[inv.ravel()]

@@ -89,6 +89,13 @@ class TwinMap:
     devices : tuple of str
         Actuators that realize a constraint of the model (a stiff damper on an axis the model
         forbids): their velocity must be zero at the model's velocities.
+    put_many : callable, optional
+        ``put_many(model, t, X, tau) -> {field: array}``: the same map at many states at once
+        (``t`` (N,), ``X`` (N, n_x), ``tau`` (N, n_inputs)), as arrays of the ``MjData`` fields
+        it writes, each (N, size of the field): ``qpos``, ``qvel``, ``ctrl``... (the fields of
+        :data:`.probe.Inputs.NAMES`, and ``time``); a field not given keeps its value after
+        ``mj_resetData``. A speed-up only: by default ``put`` is called state by state, and
+        the check compares the two at every 20th state (the "state map" record).
     """
 
     twin: str
@@ -102,6 +109,7 @@ class TwinMap:
     contact_distance: float = 1e-6
     contact_offset: float = 0.0
     devices: tuple[str, ...] = ()
+    put_many: Callable[..., dict] | None = None
 
 
 @dataclass(frozen=True)
@@ -177,6 +185,13 @@ class EquationModel:
         ``input_flow(tau) -> dtau/dt`` where inputs carry their own rates (a model input
         ``dX/dt`` is the rate of input ``X``): the map's velocity-product term then follows the
         inputs along the flow too; default: inputs held.
+    rhs_many : callable, optional
+        ``rhs_many(t, X, tau) -> dX/dt`` (N, n_x): ``rhs`` at many states at once (``t`` (N,),
+        ``X`` (N, n_x), ``tau`` (N, n_inputs)). A speed-up only: by default ``rhs`` is called
+        state by state, and the check compares the two at every 20th state.
+    mass_matrix_many : callable, optional
+        ``mass_matrix_many(t, X, tau) -> M`` (N, n_speeds, n_speeds): ``mass_matrix`` at many
+        states at once; a speed-up only, compared with ``mass_matrix`` like ``rhs_many``.
     family : str, optional
         Models of one family are drawn at the same physical states (their ``draw`` consumes
         the seeded generator the same way) and are checked together, sharing MuJoCo's
@@ -199,6 +214,8 @@ class EquationModel:
     equation_notes: dict = field(default_factory=dict)
     family: str | None = None
     input_flow: Callable[[np.ndarray], np.ndarray] | None = None
+    rhs_many: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None
+    mass_matrix_many: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None
 
     def __post_init__(self):
         n = len(self.speeds)
@@ -218,6 +235,36 @@ class EquationModel:
 
     def speeds_of(self, x: np.ndarray) -> np.ndarray:
         return np.asarray(x, float)[list(self.speed_index)]
+
+    def set_speeds_many(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """:meth:`set_speeds` row by row: (N, n_x) and (N, n_speeds) -> (N, n_x)."""
+        if self.with_speeds is not None:
+            return np.array([self.set_speeds(x, u) for x, u in zip(X, U)], float).reshape(
+                np.shape(X))
+        out = np.array(X, float)
+        out[:, list(self.speed_index)] = U
+        return out
+
+    def rhs_rows(self, T: np.ndarray, X: np.ndarray, TAU: np.ndarray) -> np.ndarray:
+        """``dX/dt`` (N, n_x) at every row: ``rhs_many`` where the model has it, else ``rhs``
+        state by state."""
+        if len(T) == 0:
+            return np.zeros(np.shape(X))
+        if self.rhs_many is not None:
+            return _rows(self.rhs_many(T, X, TAU), np.shape(X), f"{self.label}: rhs_many")
+        return np.array([np.asarray(self.rhs(t, x, tau), float)
+                         for t, x, tau in zip(T, X, TAU)], float).reshape(np.shape(X))
+
+    def mass_rows(self, T: np.ndarray, X: np.ndarray, TAU: np.ndarray) -> np.ndarray:
+        """The mass matrices (N, n, n) at every row (``mass_matrix_many`` or ``mass_matrix``)."""
+        n = len(self.speed_index)
+        if len(T) == 0:
+            return np.zeros((0, n, n))
+        if self.mass_matrix_many is not None:
+            return _rows(self.mass_matrix_many(T, X, TAU), (len(T), n, n),
+                         f"{self.label}: mass_matrix_many")
+        return np.array([np.asarray(self.mass_matrix(t, x, tau), float)
+                         for t, x, tau in zip(T, X, TAU)], float).reshape(len(T), n, n)
 
     @property
     def units(self) -> tuple[str, ...]:
@@ -255,6 +302,13 @@ class EquationSpec:
         labels = [m.label for m in self.models]
         if len(set(labels)) != len(labels):
             raise ValueError(f"equation models with the same label: {labels}")
+
+
+def _rows(value, shape: tuple, what: str) -> np.ndarray:
+    out = np.asarray(value, float)
+    if out.shape != tuple(shape):
+        raise ValueError(f"{what} returned shape {out.shape}, not {tuple(shape)}")
+    return out
 
 
 def evenly(count: int, n: int) -> np.ndarray:

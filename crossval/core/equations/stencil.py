@@ -53,3 +53,39 @@ def flow_steps(rate_scale: float) -> tuple[float, ...]:
     steps) stays within a third of it."""
     base = 1.0 / (1.0 + abs(rate_scale))
     return tuple(base * c for c in (0.03, 0.012))
+
+
+#: the multiples of the step at which :func:`central` evaluates ``f`` (each at +- k h)
+POINTS = (1, 2, 3, 4, 5, 6, 8, 10)
+
+
+def central_rows(at: dict[int, tuple[np.ndarray, np.ndarray]], h: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`central` for many rows at once, with the same arithmetic (the same bits):
+    ``at[k] = (f(k h), f(-k h))``, each (R, m), for ``k`` in :data:`POINTS`; ``h`` (R,)."""
+    h = np.asarray(h, float)[:, None]
+    d1 = sum(w * (at[k][0] - at[k][1]) for w, k in zip(W10, (1, 2, 3, 4, 5))) / h
+    d2 = sum(w * (at[k][0] - at[k][1]) for w, k in zip(W10, (2, 4, 6, 8, 10))) / (2.0 * h)
+    rounding = EPS * sum(abs(w) * (np.abs(at[k][0]) + np.abs(at[k][1]))
+                         for w, k in zip(W10, (1, 2, 3, 4, 5))) / h
+    return d1, np.abs(d1 - d2) / (2.0 ** 10 - 1.0) + rounding
+
+
+def best_rows(central_at: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
+              candidates: Sequence[Sequence[float]], m: int
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`best_step` for many rows: ``candidates[r]`` the steps of row ``r``;
+    ``central_at(rows, h)`` gives ``(D10, bound)`` of those rows at steps ``h``.
+    Returns ``(derivative, bound, step)``, (R, m), (R, m), (R,)."""
+    R = len(candidates)
+    d, b, step = np.zeros((R, m)), np.zeros((R, m)), np.zeros(R)
+    worst = np.full(R, np.inf)
+    for c in range(max((len(s) for s in candidates), default=0)):
+        rows = np.array([r for r in range(R) if len(candidates[r]) > c], int)
+        h = np.array([candidates[r][c] for r in rows], float)
+        dc, bc = central_at(rows, h)
+        wc = np.max(bc, axis=1, initial=0.0) if m else np.zeros(len(rows))
+        take = wc < worst[rows] if c else np.ones(len(rows), bool)
+        r = rows[take]
+        d[r], b[r], step[r], worst[r] = dc[take], bc[take], h[take], wc[take]
+    return d, b, step

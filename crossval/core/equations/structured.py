@@ -23,8 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .probe import Batch, TwinProbe, inertia_floor
+from .mapped import Mapped
+from .probe import Batch, TwinProbe, distinct, inertia_floor
 from .spec import EquationModel, Sample
+from .stencil import flow_steps
 
 #: the parts' names in the order they are reported: (kind, name)
 CONFIGURATION = ("configuration", "gravity and springs")
@@ -77,18 +79,12 @@ class Splitter:
         self.model, self.probe = model, probe
         self.with_mass = model.mass_matrix is not None
 
-    def _mass(self, samples) -> np.ndarray:
-        return np.array([self.model.mass_matrix(s.t, s.x, s.tau) for s in samples], float)
-
-    def values(self, b: Batch, mass: np.ndarray | None = None
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def values(self, b: Batch, mass: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(P, scale, bound)``, each (N, n), of a batch (``mass``: the model's mass matrices
-        at its states, when already known)."""
+        at its states, when it has one)."""
         terms = b.terms()
         F = -(terms["drift"] + terms["bias"] + terms["passive"] + terms["actuator"])
         if self.with_mass:
-            if mass is None:
-                mass = self._mass(b.samples)
             P = np.einsum("knm,km->kn", mass, b.udot) - F
             return P, b.scale(), b.bound()
         Mred = b.reduced_inertia()
@@ -98,51 +94,53 @@ class Splitter:
         scale = inertia_floor(np.max(np.stack(per_term + [np.abs(b.udot)]), axis=0), Mred, -0.5)
         return P, scale, np.einsum("knm,km->kn", np.abs(Minv), b.bound())
 
-    def _with(self, sample: Sample, u, tau) -> Sample:
-        return Sample(sample.t, self.model.set_speeds(sample.x, u), np.asarray(tau, float))
-
-    def _group(self, s: Sample) -> list[Sample]:
-        """The sample, then its structured states: zero speeds and inputs, each input alone,
-        the speeds alone, the speeds reversed (module docstring)."""
+    def structured(self, samples: list[Sample]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The rows ``(T, X, TAU)`` of every sample's group: the sample, then its structured
+        states (zero speeds and inputs, each input alone, the speeds alone, the speeds
+        reversed: module docstring), ``4 + n_inputs`` rows per sample."""
         model = self.model
-        u = model.speeds_of(s.x)
-        tau = np.asarray(s.tau, float)
-        zu, zt = np.zeros_like(u), np.zeros_like(tau)
-        group = [Sample(s.t, np.asarray(s.x, float), tau), self._with(s, zu, zt)]
-        for k in range(len(model.inputs)):
-            e = zt.copy()
-            e[k] = tau[k]
-            group.append(self._with(s, zu, e))
-        return group + [self._with(s, u, zt), self._with(s, -u, zt)]
+        N, ni = len(samples), len(model.inputs)
+        T0 = np.array([s.t for s in samples], float)
+        X0 = np.array([np.asarray(s.x, float) for s in samples], float).reshape(N, -1)
+        TAU0 = np.array([np.asarray(s.tau, float) for s in samples], float).reshape(N, ni)
+        U = X0[:, list(model.speed_index)]
+        per = 4 + ni
+        X = np.empty((N, per, X0.shape[1]))
+        TAU = np.zeros((N, per, ni))
+        X[:, 0], TAU[:, 0] = X0, TAU0
+        zero = model.set_speeds_many(X0, np.zeros_like(U))
+        for k in range(ni + 1):
+            X[:, 1 + k] = zero
+        for k in range(ni):
+            TAU[:, 2 + k, k] = TAU0[:, k]
+        X[:, 2 + ni] = model.set_speeds_many(X0, U)
+        X[:, 3 + ni] = model.set_speeds_many(X0, -U)
+        return np.repeat(T0, per), X.reshape(N * per, -1), TAU.reshape(N * per, ni)
 
-    def _group_mass(self, groups: list[list[Sample]]) -> np.ndarray:
-        """The model's mass matrix at every state of the groups: a function of the configuration,
-        time and inputs (an input may be a prescribed coordinate), not of the speeds, so it is
-        evaluated once per group and input vector."""
-        out = []
-        for group in groups:
-            by_tau: dict[bytes, np.ndarray] = {}
-            for s in group:
-                key = np.asarray(s.tau, float).tobytes()
-                if key not in by_tau:
-                    by_tau[key] = np.asarray(self.model.mass_matrix(s.t, s.x, s.tau), float)
-                out.append(by_tau[key])
-        return np.array(out, float)
+    def masses(self, T, X, TAU, group) -> np.ndarray:
+        """The model's mass matrix at every row: a function of the configuration, time and
+        inputs (an input may be a prescribed coordinate), not of the speeds, so it is evaluated
+        once per group and input vector."""
+        first, inverse = distinct(group, TAU)
+        return self.model.mass_rows(T[first], X[first], TAU[first])[inverse]
 
     def split(self, samples: list[Sample]) -> Parts:
         """Every sample's residual and its parts (module docstring)."""
+        return self.split_mapped(samples)[0]
+
+    def split_mapped(self, samples: list[Sample]) -> tuple[Parts, Mapped]:
+        """:meth:`split`, and what the map wrote at each sample (its first row)."""
         model = self.model
-        groups = [self._group(s) for s in samples]
-        per = len(groups[0]) if groups else 0          # the sample and 3 + n_inputs states
-        b = self.probe.grouped(groups)
-        N, n = len(samples), len(model.speed_index)
-        masses = self._group_mass(groups) if self.with_mass else None
-        mass = None if masses is None else masses[::per]
+        N, n, ni = len(samples), len(model.speed_index), len(model.inputs)
+        per = 4 + ni                  # the sample, then 3 + n_inputs structured states
+        T, X, TAU = self.structured(samples)
+        group = np.repeat(np.arange(N), per)
+        b, mapped = self.probe.evaluate(T, X, TAU, group)
+        masses = self.masses(T, X, TAU, group) if self.with_mass else None
         Pa, sa, ba = self.values(b, masses)
         Pa, sa, ba = Pa.reshape(N, per, n), sa.reshape(N, per, n), ba.reshape(N, per, n)
         P, scale, bound = Pa[:, 0], sa[:, 0], ba[:, 0]
         Ps, ss = Pa[:, 1:], sa[:, 1:]
-        ni = len(model.inputs)
         P0 = Ps[:, 0]
         parts = {CONFIGURATION: P0}
         scales = {CONFIGURATION: np.maximum(ss[:, 0], scale)}
@@ -164,28 +162,43 @@ class Splitter:
             first = np.arange(N) * per
             J = b.J[first]
             Mred = np.swapaxes(J, 1, 2) @ b.M[first] @ J
-            inertia = Mred - mass
+            inertia = Mred - masses[first]
             diag = np.sqrt(np.abs(np.diagonal(Mred, axis1=1, axis2=2)))
             inertia_scale = np.einsum("ki,kj->kij", diag, diag)
             terms = b.terms()
             residual = sum(v.reshape(N, per, n)[:, 0] for v in terms.values())
-        return Parts(list(samples), residual, scale, bound, parts, scales, inertia,
-                     inertia_scale, steps)
+        return (Parts(list(samples), residual, scale, bound, parts, scales, inertia,
+                      inertia_scale, steps), mapped.take(slice(0, None, per)))
 
     def per_speed(self, sample: Sample, step: float) -> tuple[np.ndarray, np.ndarray]:
         """At one state: the odd part's coefficient of each speed (n_eq, n_speeds) and the even
         part of each speed alone (its centrifugal term, n_eq x n_speeds), for naming."""
-        u = self.model.speeds_of(sample.x)
-        zt = np.zeros_like(np.asarray(sample.tau, float))
-        group = [self._with(sample, np.zeros_like(u), zt)]
-        for j in range(len(u)):
+        model = self.model
+        u = model.speeds_of(sample.x)
+        n = len(u)
+        x = np.asarray(sample.x, float)
+        U = [np.zeros_like(u)]
+        for j in range(n):
             e = np.zeros_like(u)
             e[j] = u[j]
-            group += [self._with(sample, e, zt), self._with(sample, -e, zt)]
-        P = self.values(self.probe.batch(group, [(step,) if step else None] * len(group)))[0]
-        odd = np.zeros((len(u), len(u)))
-        even = np.zeros((len(u), len(u)))
-        for j in range(len(u)):
+            U += [e, -e]
+        K = len(U)
+        X = model.set_speeds_many(np.tile(x, (K, 1)), np.array(U, float))
+        T = np.full(K, float(sample.t))
+        TAU = np.zeros((K, len(model.inputs)))
+        group = np.zeros(K, int)
+        if step:
+            candidates = [(step,)] * K
+        else:
+            candidates = None
+            if self.probe.twin.drift is None:
+                xdot = model.rhs_rows(T, X, TAU)
+                candidates = [flow_steps(float(np.max(np.abs(r), initial=0.0))) for r in xdot]
+        b, _ = self.probe.evaluate(T, X, TAU, group, candidates)
+        P = self.values(b, self.masses(T, X, TAU, group) if self.with_mass else None)[0]
+        odd = np.zeros((n, n))
+        even = np.zeros((n, n))
+        for j in range(n):
             if u[j] != 0.0:
                 Pp, Pm = P[1 + 2 * j], P[2 + 2 * j]
                 odd[:, j] = (Pp - Pm) / (2.0 * u[j])

@@ -71,6 +71,16 @@ def _rhs(rhs, p, t, x, tau):
     return out
 
 
+def _rhs_many(rhs, p, T, X, TAU):
+    """``rhs`` at every row: the compiled function called row by row into one array."""
+    X = np.ascontiguousarray(X, float)
+    TAU = np.ascontiguousarray(TAU, float)
+    out = np.empty_like(X)
+    for k in range(len(X)):
+        rhs(float(T[k]), X[k], TAU[k], p, out[k])
+    return out
+
+
 def _mass(name, p, t, x, tau):
     return mass_matrix(name, x[0], x[1], p)
 
@@ -80,6 +90,18 @@ def _put(sim: ShellPendulumSim, S: tuple, model, data, t, x, tau) -> None:
     q1, q2, w1, w2 = x
     sim.write_state(data, (a * q1 + b * q2, c * q1 + d * q2), (a * w1 + b * w2, c * w1 + d * w2))
     data.ctrl[sim.layout.motor] = tau[0] / sim.layout.motor_gain
+
+
+def _put_many(sim: ShellPendulumSim, S: tuple, model, T, X, TAU) -> dict:
+    """:func:`_put` at every row (the same arithmetic, element by element)."""
+    (a, b), (c, d) = S
+    q1, q2, w1, w2 = X[:, 0], X[:, 1], X[:, 2], X[:, 3]
+    theta = np.column_stack([a * q1 + b * q2, c * q1 + d * q2])
+    rates = np.column_stack([a * w1 + b * w2, c * w1 + d * w2])
+    qpos, qvel = sim.write_states(theta, rates)
+    ctrl = np.zeros((len(T), sim.model.nu))
+    ctrl[:, sim.layout.motor] = TAU[:, 0] / sim.layout.motor_gain
+    return {"qpos": qpos, "qvel": qvel, "ctrl": ctrl}
 
 
 def _twin_maps(form, paths) -> tuple[TwinMap, ...]:
@@ -95,8 +117,9 @@ def _twin_maps(form, paths) -> tuple[TwinMap, ...]:
             cols.append(data.qvel.copy())
         J = np.column_stack(cols) @ S
         zero = np.zeros(sim.model.nv)
-        out.append(TwinMap(f"mujoco_{sim.layout.kind}", path,
-                           partial(_put, sim, tuple(map(tuple, S.tolist()))),
+        S_rows = tuple(map(tuple, S.tolist()))
+        out.append(TwinMap(f"mujoco_{sim.layout.kind}", path, partial(_put, sim, S_rows),
+                           put_many=partial(_put_many, sim, S_rows),
                            jacobian=lambda t, x, tau, J=J: J,
                            drift=lambda t, x, tau, xdot, z=zero: z))
     return tuple(out)
@@ -119,6 +142,7 @@ def _model(params, paths, name: str, excess: bool, maps) -> EquationModel:
         numeric.label, SPEEDS, ("rad/s", "rad/s"), (2, 3), (INPUT,),
         partial(_rhs, compiled_rhs(name), p), maps,
         partial(_draw, np.round(form.S_inv)), partial(_along, conv),
+        rhs_many=partial(_rhs_many, compiled_rhs(name), p),
         mass_matrix=partial(_mass, name, params.as_tuple()),
         expected=expected,
         description=f"formulation {name}" + (" with the excess reaction torque" if excess else ""),

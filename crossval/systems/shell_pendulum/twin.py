@@ -111,6 +111,31 @@ class ShellPendulumSim:
             v[vi[1]], v[vi[2]], v[vi[3]] = -R * wb, 0.0, 0.0
             v[vi[4]], v[vi[5]], v[vi[6]] = wb * bx, wb * by, wb * bz
 
+    def write_states(self, theta: np.ndarray, dtheta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`write_state` at many states: ``theta``, ``dtheta`` (N, 2) [rad, rad/s] give
+        ``qpos`` (N, nq) and ``qvel`` (N, nv), the entries it does not write at their values
+        after ``mj_resetData`` (the same arithmetic, element by element)."""
+        N = len(theta)
+        q = np.tile(self.model.qpos0, (N, 1))
+        v = np.zeros((N, self.model.nv))
+        tb, tp = theta[:, 0], theta[:, 1]
+        wb, wp = dtheta[:, 0], dtheta[:, 1]
+        R = self.params.shell_radius
+        qi, vi = self._qpos_index, self._qvel_index
+        q[:, qi[0]], v[:, vi[0]] = tp - tb, wp - wb
+        if self.layout.kind == "planar":
+            q[:, qi[1]], q[:, qi[2]] = tb, self._x0 - R * tb
+            v[:, vi[1]], v[:, vi[2]] = wb, -R * wb
+        else:
+            c, s = np.cos(tb / 2), np.sin(tb / 2)
+            ax, ay, az = self._axis_world
+            q[:, qi[1]], q[:, qi[2]], q[:, qi[3]] = self._x0 - R * tb, self._y0, self._z0
+            q[:, qi[4]], q[:, qi[5]], q[:, qi[6]], q[:, qi[7]] = c, s * ax, s * ay, s * az
+            bx, by, bz = self._axis_local
+            v[:, vi[1]], v[:, vi[2]], v[:, vi[3]] = -R * wb, 0.0, 0.0
+            v[:, vi[4]], v[:, vi[5]], v[:, vi[6]] = wb * bx, wb * by, wb * bz
+        return q, v
+
     def _settle(self, data: mujoco.MjData, duration: float) -> None:
         """Let the contact model come to rest on the floor at zero input, then reset the clock.
 

@@ -1,0 +1,110 @@
+"""The equation check's many-state forms (``rhs_many``, ``mass_matrix_many``, ``put_many``): a
+speed-up that must not change a record, and that is itself checked against the one-state forms."""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from crossval.core.equations import check_equations
+from crossval.core.equations.kinematics import MANY_FORMS
+from crossval.core.equations.probe import TwinProbe, distinct
+from crossval.core.harness import load
+from crossval.systems import get_system
+
+
+class _Edited:
+    """A system whose equation models are edited by ``edit(model) -> model``."""
+
+    def __init__(self, system, edit):
+        self._system, self._edit = system, edit
+
+    def __getattr__(self, name):
+        return getattr(self._system, name)
+
+    def equations(self, params, mjcfs, references):
+        spec = self._system.equations(params, mjcfs, references)
+        return replace(spec, models=tuple(self._edit(m) for m in spec.models))
+
+
+def _one_state_forms(model):
+    return replace(model, rhs_many=None, mass_matrix_many=None,
+                   twins=tuple(replace(t, put_many=None) for t in model.twins))
+
+
+def _records(system, states=120):
+    paths, params = load(get_system("shell_pendulum"))
+    report = check_equations(system, params, paths, states=states, along=5, jobs=1)
+    return {(r.model, r.twin, r.equation): r for r in report.records}
+
+
+@pytest.fixture(scope="module")
+def shell():
+    return _records(get_system("shell_pendulum"))
+
+
+def test_the_shells_many_state_forms_change_no_dynamics_record(shell):
+    """The shell's ``rhs_many`` and ``put_many`` against ``rhs`` and ``put`` state by state: every
+    dynamics record is the same, bit for bit; the map records gain the two comparisons, at 0."""
+    plain = _records(_Edited(get_system("shell_pendulum"), _one_state_forms))
+    assert plain.keys() == shell.keys()
+    for key, r in shell.items():
+        p = plain[key]
+        if r.kind == "dynamics":
+            assert (r.value, r.relative, r.passed) == (p.value, p.relative, p.passed), key
+            assert [(t.name, t.value) for t in r.terms] == [(t.name, t.value) for t in p.terms]
+        elif r.equation == "state map":
+            names = {t.name: t for t in r.terms}
+            assert names[MANY_FORMS["rhs"]].value == 0.0 and names[MANY_FORMS["put"]].value == 0.0
+            assert MANY_FORMS["put"] not in {t.name for t in p.terms}
+            assert r.passed
+
+
+def _planted_put(model):
+    def put_many(m, T, X, TAU, many=model.twins[0].put_many):
+        got = many(m, T, X, TAU)
+        got["qvel"] = got["qvel"] + 1e-6
+        return got
+    twin = model.twins[0]
+    return replace(model, twins=(replace(twin, put_many=put_many),) + model.twins[1:])
+
+
+def _planted_rhs(model):
+    def rhs_many(T, X, TAU, many=model.rhs_many):
+        out = many(T, X, TAU)
+        out[:, 2] += 1e-3
+        return out
+    return replace(model, rhs_many=rhs_many)
+
+
+@pytest.mark.parametrize("plant, form", [(_planted_put, "put"), (_planted_rhs, "rhs")])
+def test_a_many_state_form_that_differs_fails_the_map_record_under_its_name(plant, form):
+    records = _records(_Edited(get_system("shell_pendulum"), plant), states=40)
+    r = records[("analytic_C", "mujoco_planar", "state map")]
+    flagged = {t.name: t for t in r.terms if t.flagged}
+    assert MANY_FORMS[form] in flagged and not r.passed, r.text
+    assert flagged[MANY_FORMS[form]].relative > 1e-7
+
+
+def test_a_put_many_of_the_wrong_shape_or_field_is_refused():
+    system = get_system("shell_pendulum")
+    paths, params = load(system)
+    model = system.equations(params, paths, {}).models[0]
+    twin = model.twins[0]
+    T, X, TAU = np.zeros(3), np.zeros((3, 4)), np.zeros((3, 1))
+    bad = replace(twin, put_many=lambda m, T, X, TAU: {"qpos": np.zeros((2, m.nq))})
+    with pytest.raises(ValueError, match="put_many's qpos has shape"):
+        TwinProbe(model, bad).mapped(T, X, TAU)
+    bad = replace(twin, put_many=lambda m, T, X, TAU: {"qacc": np.zeros((3, m.nv))})
+    with pytest.raises(ValueError, match=r"fields \['qacc'\]"):
+        TwinProbe(model, bad).mapped(T, X, TAU)
+
+
+def test_distinct_rows_keep_their_first_order_and_tell_signed_zeros_apart():
+    group = np.repeat(np.arange(3), 4)
+    tau = np.array([[1.0], [0.0], [1.0], [0.0], [2.0], [2.0], [0.0], [-0.0], [5.0], [5.0],
+                    [5.0], [5.0]])
+    first, inverse = distinct(group, tau)
+    assert first.tolist() == [0, 1, 4, 6, 7, 8]
+    assert inverse.tolist() == [0, 1, 0, 1, 2, 2, 3, 4, 5, 5, 5, 5]
