@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from analytic.held.codegen import package_key_source, python_functions
+from analytic.held.rows import function_rows
 
 from .formulations import FORMULATIONS
 from .params import ShellPendulumParams
@@ -39,3 +40,14 @@ def mass_matrix(name: str, q1: float, q2: float, params) -> np.ndarray:
     fn = _functions()[f"mass_{name}"]
     p = params.as_tuple() if isinstance(params, ShellPendulumParams) else params
     return np.array(fn(q1, q2, *p), dtype=float).reshape(2, 2)
+
+
+def mass_matrices(name: str, q1: np.ndarray, q2: np.ndarray, params) -> np.ndarray:
+    """:func:`mass_matrix` at many coordinates at once: ``q1``, ``q2`` (N,) -> (N, 2, 2), the
+    same generated code run on arrays (:func:`analytic.held.rows.function_rows`)."""
+    fn = _functions()[f"mass_{name}"]
+    p = params.as_tuple() if isinstance(params, ShellPendulumParams) else params
+    rows = function_rows(fn)
+    if rows is None:
+        return np.array([mass_matrix(name, a, b, p) for a, b in zip(q1, q2)]).reshape(-1, 2, 2)
+    return rows(np.asarray(q1, float), np.asarray(q2, float), *p).reshape(-1, 2, 2)

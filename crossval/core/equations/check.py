@@ -12,6 +12,7 @@ then judged once from all its runs, so the records do not depend on the number o
 """
 from __future__ import annotations
 
+import gc
 import time
 from dataclasses import dataclass, replace
 from functools import partial
@@ -73,14 +74,16 @@ def evaluate_pair(model: EquationModel, twin, samples: list[Sample], offset: int
                   shared: Shared | None) -> Evaluated:
     """The states of ``samples`` (the ``offset``-th sample of the model's list first)."""
     start = time.perf_counter()
-    probe = TwinProbe(model, twin, shared)
+    probe = _probe(model, twin, shared)
     parts, mapped = Splitter(model, probe).split_mapped(samples)
     bad = ~(np.all(np.isfinite(parts.residual), axis=1) & np.all(np.isfinite(parts.scale), axis=1))
     if np.any(bad):
         s = samples[int(np.argmax(bad))]
         raise SimulationError(twin.path, f"equations of {model.label}: a non-finite residual "
                               f"at t = {s.t:g} s, x = {np.round(s.x, 6).tolist()}")
-    kin = KinematicProbe(probe)
+    if probe.kinematic is None:
+        probe.kinematic = KinematicProbe(probe)
+    kin = probe.kinematic
     constraints = kin.constraints(mapped)
     checked = [n for n in range(len(samples)) if (offset + n) % MAP_EVERY == 0]
     candidates = []
@@ -91,6 +94,26 @@ def evaluate_pair(model: EquationModel, twin, samples: list[Sample], offset: int
     maps = dict(zip(checked, kin.state_maps([samples[n] for n in checked], candidates)))
     kstates = [KinematicState(c, *maps.get(n, ({}, 1.0, 0.0))) for n, c in enumerate(constraints)]
     return Evaluated(parts, kstates, time.perf_counter() - start)
+
+
+#: this process's probes, by (model, twin) object identity (each holds its compiled model and
+#: data; a forked worker evaluating several runs of a pair builds them once)
+_PROBES: dict[tuple[int, int], tuple] = {}
+_PROBES_KEPT = 64
+
+
+def _probe(model: EquationModel, twin, shared: Shared | None) -> TwinProbe:
+    key = (id(model), id(twin))
+    hit = _PROBES.get(key)
+    if hit is not None and hit[0] is model and hit[1] is twin:
+        probe = hit[2]
+    else:
+        if len(_PROBES) >= _PROBES_KEPT:
+            _PROBES.pop(next(iter(_PROBES)))
+        probe = TwinProbe(model, twin)
+        _PROBES[key] = (model, twin, probe)       # the objects kept: their ids stay theirs
+    probe.shared = shared
+    return probe
 
 
 class _Naming:
@@ -126,17 +149,21 @@ def _evaluate(pairs, samples: dict[str, list[Sample]], lo: int, hi: int) -> list
     """One job: samples ``lo:hi`` of each pair of one family and twin (sharing MuJoCo's
     evaluations among them)."""
     shared = Shared() if len(pairs) > 1 else None
-    return [evaluate_pair(model, twin, samples[model.label][lo:hi], lo, shared)
-            if samples[model.label][lo:hi] else None for model, twin in pairs]
+    out = [evaluate_pair(model, twin, samples[model.label][lo:hi], lo, shared)
+           if samples[model.label][lo:hi] else None for model, twin in pairs]
+    for ev in out:           # the caller has the samples: not sent back (pickling them is slow)
+        if ev is not None:
+            ev.parts = replace(ev.parts, samples=None)
+    return out
 
 
 def chunks(count: int, groups: int, jobs: int, smallest: int = 100) -> list[tuple[int, int]]:
     """Consecutive runs ``[lo, hi)`` of ``count`` samples for one group: enough runs over all
-    ``groups`` for ``jobs`` processes to share the work evenly (four per process), none shorter
+    ``groups`` for ``jobs`` processes to share the work evenly (two per process), none shorter
     than ``smallest`` samples; one run with one process."""
     if jobs <= 1 or count <= 0:
         return [(0, count)]
-    n = max(1, min(-(-4 * jobs // groups), count // smallest))
+    n = max(1, min(-(-2 * jobs // groups), count // smallest))
     edges = np.linspace(0, count, n + 1).round().astype(int)
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
 
@@ -198,16 +225,28 @@ def check_equations(system, params, mjcfs, *, states: int = STATES, along: int =
             work.append(scheduler.Job((g, lo), partial(_evaluate, pairs, samples, lo, hi),
                                       float(len(pairs) * (hi - lo))))
     sizes = [len(pairs) for pairs in groups.values()]
-    done = scheduler.raise_failed(scheduler.execute(
-        work, jobs, (lambda key, value, s: progress(
-            f"{sizes[key[0]]} pairs, samples from {key[1]}")) if progress else None))
+    # the objects made so far (the models, the samples) live until the end: the collector need
+    # not scan them again at every pass, here or in the forked workers
+    gc.freeze()
+    try:
+        done = scheduler.raise_failed(scheduler.execute(
+            work, jobs, (lambda key, value, s: progress(
+                f"{sizes[key[0]]} pairs, samples from {key[1]}")) if progress else None))
+    finally:
+        gc.unfreeze()
     stage("evaluation")
     records: list[EquationRecord] = []
     for g, pairs in enumerate(groups.values()):
         runs = sorted(key for key in done if key[0] == g)
         for p, (model, twin) in enumerate(pairs):
-            records += judge_pair(system.name, spec, model, twin,
-                                  [done[k][p] for k in runs if done[k][p] is not None])
+            evaluated = []
+            for key in runs:
+                ev = done[key][p]
+                if ev is not None:
+                    lo = key[1]
+                    ev.parts.samples = samples[model.label][lo:lo + len(ev.parts.residual)]
+                    evaluated.append(ev)
+            records += judge_pair(system.name, spec, model, twin, evaluated)
     stage("judging")
     return EquationReport(system.name, records, states, along, seed, spec.box,
                           time.perf_counter() - start, stages_s=stages)

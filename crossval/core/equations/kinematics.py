@@ -197,7 +197,8 @@ class KinematicProbe:
 
     def _many_forms(self, T, X, TAU, XDOT) -> dict[str, np.ndarray]:
         """Each many-state form against its one-state form, per row, relative to the largest
-        value compared: ``rhs_many``, ``mass_matrix_many``, ``put_many``."""
+        value compared: ``rhs_many``, ``mass_matrix_many``, ``jacobian_many``, ``drift_many``,
+        ``put_many``."""
         probe, model = self.probe, self.probe.model
         out = {}
         rows = list(zip(T, X, TAU))
@@ -209,6 +210,16 @@ class KinematicProbe:
             one = np.array([np.asarray(model.mass_matrix(t, x, tau), float) for t, x, tau in rows])
             out[MANY_FORMS["mass"]] = _relative(many.reshape(len(T), -1),
                                                 one.reshape(len(T), -1))
+        twin = probe.twin
+        if twin.jacobian_many is not None:
+            one = np.array([np.asarray(twin.jacobian(t, x, tau), float) for t, x, tau in rows])
+            out[MANY_FORMS["jacobian"]] = _relative(
+                probe.jacobians(T, X, TAU).reshape(len(T), -1), one.reshape(len(T), -1))
+        if twin.drift_many is not None:
+            one = np.array([np.asarray(twin.drift(t, x, tau, xdot), float)
+                            for (t, x, tau), xdot in zip(rows, XDOT)])
+            out[MANY_FORMS["drift"]] = _relative(probe.drifts(T, X, TAU, XDOT, None)[0],
+                                                 one.reshape(len(T), -1))
         if probe.twin.put_many is not None:
             many = probe.mapped(T, X, TAU)
             one = from_put(probe._inputs, probe.twin.put, probe.m, T, X, TAU)
@@ -229,7 +240,8 @@ def _relative(many: np.ndarray, one: np.ndarray) -> np.ndarray:
 #: the map checks of the many-state forms, where a model or a twin has them (a speed-up that
 #: must give what the one-state forms give: compared relative to the largest value, at least 1)
 MANY_FORMS = {"rhs": "rhs_many matches rhs", "mass": "mass_matrix_many matches mass_matrix",
-              "put": "put_many matches put"}
+              "put": "put_many matches put", "jacobian": "jacobian_many matches jacobian",
+              "drift": "drift_many matches drift"}
 
 
 #: the name of the map check of a closed-form velocity-product term (where a system gives one)

@@ -142,6 +142,8 @@ class TwinProbe:
         #: MuJoCo's evaluations shared with the other models of this model's family (None: alone)
         self.shared = shared
         self._speeds = np.asarray(model.speed_index, int)
+        #: the pair's :class:`.kinematics.KinematicProbe`, made by the check on first use
+        self.kinematic = None
 
     # -- the map, one state ------------------------------------------------------------------
     def put(self, t: float, x: np.ndarray, tau: np.ndarray) -> None:
@@ -175,6 +177,9 @@ class TwinProbe:
         speeds, as a state map is; :mod:`.kinematics` checks the affinity)."""
         model, K, nv = self.model, len(T), self.m.nv
         n = len(self._speeds)
+        if self.twin.jacobian_many is not None:
+            return _shaped(self.twin.jacobian_many(T, X, TAU), (K, nv, n),
+                           f"{self.twin.path}: jacobian_many")
         if self.twin.jacobian is not None:
             out = np.empty((K, nv, n))
             for k in range(K):
@@ -233,6 +238,10 @@ class TwinProbe:
         speeds and inputs; the system's closed form (bound and step 0), else central differences
         of the map with the best of row ``k``'s ``candidates[k]`` steps."""
         K, nv = len(T), self.m.nv
+        if self.twin.drift_many is not None:
+            a0 = _shaped(self.twin.drift_many(T, X, TAU, XDOT), (K, nv),
+                         f"{self.twin.path}: drift_many")
+            return a0, np.zeros((K, nv)), np.zeros(K)
         if self.twin.drift is not None:
             a0 = np.empty((K, nv))
             for k in range(K):
@@ -284,6 +293,13 @@ class TwinProbe:
         _, _, h = self.drift_differences(T[heads], X[heads], TAU[heads], XDOT[heads], own)
         chosen = np.repeat(h, np.diff(np.r_[heads, len(group)]))
         return [(float(c),) for c in chosen]
+
+
+def _shaped(value, shape: tuple, what: str) -> np.ndarray:
+    out = np.asarray(value, float)
+    if out.shape != shape:
+        raise ValueError(f"{what} returned shape {out.shape}, not {shape}")
+    return out
 
 
 def distinct(group: np.ndarray, TAU: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -96,6 +96,10 @@ class TwinMap:
         :data:`.probe.Inputs.NAMES`, and ``time``); a field not given keeps its value after
         ``mj_resetData``. A speed-up only: by default ``put`` is called state by state, and
         the check compares the two at every 20th state (the "state map" record).
+    jacobian_many, drift_many : callable, optional
+        ``jacobian`` and ``drift`` at many states at once: ``jacobian_many(t, X, tau)`` (N,
+        nv, n_speeds), ``drift_many(t, X, tau, Xdot)`` (N, nv); speed-ups compared with the
+        one-state forms like ``put_many``.
     """
 
     twin: str
@@ -110,6 +114,14 @@ class TwinMap:
     contact_offset: float = 0.0
     devices: tuple[str, ...] = ()
     put_many: Callable[..., dict] | None = None
+    jacobian_many: Callable[..., np.ndarray] | None = None
+    drift_many: Callable[..., np.ndarray] | None = None
+
+    def __post_init__(self):
+        for many, one in (("jacobian_many", "jacobian"), ("drift_many", "drift")):
+            if getattr(self, many) is not None and getattr(self, one) is None:
+                raise ValueError(f"{self.twin}: {many} without {one} (the one-state form it "
+                                 "is checked against)")
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,8 @@ import numpy as np
 
 from analytic.shell_pendulum.compiled import compiled_rhs, parameter_vector
 from analytic.shell_pendulum.formulations import FORMULATIONS
-from analytic.shell_pendulum.inertia import mass_matrix
+from analytic.held.rows import rhs_rows
+from analytic.shell_pendulum.inertia import mass_matrices, mass_matrix
 from analytic.shell_pendulum.numeric import numeric_model
 from crossval.core.equations import (EquationModel, EquationSpec, ExpectedDefect, ExpectedTerm,
                                      Sample, TwinMap, evenly)
@@ -72,7 +73,11 @@ def _rhs(rhs, p, t, x, tau):
 
 
 def _rhs_many(rhs, p, T, X, TAU):
-    """``rhs`` at every row: the compiled function called row by row into one array."""
+    """``rhs`` at every row: its generated code on arrays (:func:`analytic.held.rows.rhs_rows`),
+    else the compiled function called row by row."""
+    rows = rhs_rows(rhs)
+    if rows is not None:
+        return rows(T, X, TAU, p)
     X = np.ascontiguousarray(X, float)
     TAU = np.ascontiguousarray(TAU, float)
     out = np.empty_like(X)
@@ -83,6 +88,10 @@ def _rhs_many(rhs, p, T, X, TAU):
 
 def _mass(name, p, t, x, tau):
     return mass_matrix(name, x[0], x[1], p)
+
+
+def _mass_many(name, p, T, X, TAU):
+    return mass_matrices(name, X[:, 0], X[:, 1], p)
 
 
 def _put(sim: ShellPendulumSim, S: tuple, model, data, t, x, tau) -> None:
@@ -121,7 +130,9 @@ def _twin_maps(form, paths) -> tuple[TwinMap, ...]:
         out.append(TwinMap(f"mujoco_{sim.layout.kind}", path, partial(_put, sim, S_rows),
                            put_many=partial(_put_many, sim, S_rows),
                            jacobian=lambda t, x, tau, J=J: J,
-                           drift=lambda t, x, tau, xdot, z=zero: z))
+                           drift=lambda t, x, tau, xdot, z=zero: z,
+                           jacobian_many=lambda T, X, TAU, J=J: np.broadcast_to(J, (len(T),) + J.shape),
+                           drift_many=lambda T, X, TAU, XDOT, z=zero: np.zeros((len(T), len(z)))))
     return tuple(out)
 
 
@@ -144,6 +155,7 @@ def _model(params, paths, name: str, excess: bool, maps) -> EquationModel:
         partial(_draw, np.round(form.S_inv)), partial(_along, conv),
         rhs_many=partial(_rhs_many, compiled_rhs(name), p),
         mass_matrix=partial(_mass, name, params.as_tuple()),
+        mass_matrix_many=partial(_mass_many, name, params.as_tuple()),
         expected=expected,
         description=f"formulation {name}" + (" with the excess reaction torque" if excess else ""),
         equation_notes={"theta_1": form.q1, "theta_2": form.q2}, family="formulations")
