@@ -62,6 +62,21 @@ def load_rhs(entry: CacheEntry):
     return mod.rhs
 
 
+def load_rhs_python(entry: CacheEntry):
+    """The ``rhs`` of ``entry`` as plain Python: the same generated text, executed without its
+    numba decorator (no numba import). Slow state by state (``math`` on floats), but its
+    straight-line body runs on arrays too (:func:`analytic.held.rows.rhs_rows`), which is what
+    the equation check uses it for."""
+    decorator = f"@numba.njit({RHS_SIGNATURE_TEXT!r}, cache=True, error_model='numpy')"
+    lines = entry.text.split("\n")
+    if lines.count("import numba") != 1 or lines.count(decorator) != 1:
+        raise ValueError(f"{entry.path}: not a right-hand side printed by rhs_source")
+    text = "\n".join(line for line in lines if line not in ("import numba", decorator))
+    ns = {"__name__": entry.path.stem + "_python", "__file__": str(entry.path)}
+    exec(compile("\n" + text, str(entry.path), "exec"), ns)
+    return ns["rhs"]
+
+
 @cache
 def _printer_class():
     """The sympy Python printer with ``math.`` functions and exact float literals."""

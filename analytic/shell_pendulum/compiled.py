@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from analytic.held import PeriodIntegrator, integrate_held
-from analytic.held.codegen import load_rhs, package_key_source
+from analytic.held.codegen import load_rhs, load_rhs_python, package_key_source
 from analytic.held.store import cached
 
 from .simulate import observation
@@ -64,13 +64,24 @@ def _build(name: str) -> str:
                       doc=doc)
 
 
-@cache
-def compiled_rhs(name: str):
-    """Numba ``rhs(t, x, u, p, out)`` of formulation ``name`` ("A" ... "F"), from the cache."""
+def _entry(name: str):
     from .formulations import FORMULATIONS
     if name not in FORMULATIONS:
         raise ValueError(f"unknown formulation {name!r}; choose one of {sorted(FORMULATIONS)}")
-    return load_rhs(cached(_key_source(name), lambda: _build(name), tag=f"shell_pendulum_{name}"))
+    return cached(_key_source(name), lambda: _build(name), tag=f"shell_pendulum_{name}")
+
+
+@cache
+def compiled_rhs(name: str):
+    """Numba ``rhs(t, x, u, p, out)`` of formulation ``name`` ("A" ... "F"), from the cache."""
+    return load_rhs(_entry(name))
+
+
+@cache
+def python_rhs(name: str):
+    """The same generated ``rhs`` as plain Python, without numba (:func:`load_rhs_python`): the
+    equation check runs its straight-line body on arrays of states."""
+    return load_rhs_python(_entry(name))
 
 
 def parameter_vector(model) -> np.ndarray:

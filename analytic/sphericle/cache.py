@@ -21,11 +21,14 @@ def key_source(name: str) -> str:
     return package_key_source(f"sphericle {name}", _PACKAGE)
 
 
-def cached_rhs(name: str, build: Callable[[], str]):
-    """The compiled ``rhs`` of the generated module text ``build()`` (numba's cache beside it)."""
-    from analytic.held.codegen import load_rhs
+def cached_rhs(name: str, build: Callable[[], str], python: bool = False):
+    """The compiled ``rhs`` of the generated module text ``build()`` (numba's cache beside it);
+    ``python=True``: the same text as plain Python, without numba
+    (:func:`analytic.held.codegen.load_rhs_python`)."""
+    from analytic.held.codegen import load_rhs, load_rhs_python
     from analytic.held.store import cached
-    return load_rhs(cached(key_source(f"rhs {name}"), build, tag=f"sphericle_{name}"))
+    entry = cached(key_source(f"rhs {name}"), build, tag=f"sphericle_{name}")
+    return load_rhs_python(entry) if python else load_rhs(entry)
 
 
 def cached_sympy(name: str, derive: Callable[[], object]):

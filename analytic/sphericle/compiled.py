@@ -126,8 +126,10 @@ def dynamic_exprs(printed_n: bool = False) -> tuple[list, list]:
 
 
 @cache
-def dynamic_rhs(printed_n: bool = False):
-    """Numba ``rhs(t, x, u, p, out)`` of the dynamic model (from the disk cache)."""
+def dynamic_rhs(printed_n: bool = False, python: bool = False):
+    """Numba ``rhs(t, x, u, p, out)`` of the dynamic model (from the disk cache); ``python=True``:
+    the same generated text as plain Python, without numba (the equation check runs it on
+    arrays of states, :mod:`analytic.held.rows`)."""
     name = "dynamic_printed_n" if printed_n else "dynamic"
 
     def build() -> str:
@@ -137,7 +139,7 @@ def dynamic_rhs(printed_n: bool = False):
         doc = (f"Sphericle dynamic model{' with the print N_i(j,j) = 0' if printed_n else ''}: "
                f"x = [x, y, q_s, q_u, nu], u = [u_f, u_tau], p = {list(PARAM_LAYOUT)}.")
         return rhs_source(exprs, _X, _U, p, doc=doc)
-    return cached_rhs(name, build)
+    return cached_rhs(name, build, python)
 
 
 def kinematic_exprs(route: str) -> tuple[list, list, list]:

@@ -16,6 +16,7 @@ from functools import cache
 import numpy as np
 
 from analytic.held.codegen import python_functions
+from analytic.held.rows import function_rows
 
 from .cache import key_source
 
@@ -43,3 +44,24 @@ def forces(r_u: np.ndarray, nu, p, printed_n: bool = False) -> np.ndarray:
     """``n1 + n2`` (4,) [N m]: velocity terms and gravity, at ``r_u`` and ``nu``."""
     fn = _functions()["forces_printed_n" if printed_n else "forces"]
     return np.array(fn(*np.ravel(r_u), *nu, *p), float)
+
+
+def mass_matrices(r_u: np.ndarray, p) -> np.ndarray:
+    """:func:`mass_matrix` at many orientations: ``r_u`` (N, 3, 3) -> (N, 4, 4), the same
+    generated code run on arrays (:func:`analytic.held.rows.function_rows`)."""
+    rows = function_rows(_functions()["mbar"])
+    r = np.asarray(r_u, float).reshape(-1, 9)
+    if rows is None:
+        return np.array([mass_matrix(m, p) for m in r]).reshape(-1, 4, 4)
+    return rows(*r.T, *p).reshape(-1, 4, 4)
+
+
+def forces_rows(r_u: np.ndarray, nu: np.ndarray, p, printed_n: bool = False) -> np.ndarray:
+    """:func:`forces` at many states: ``r_u`` (N, 3, 3), ``nu`` (N, 4) -> (N, 4)."""
+    fn = _functions()["forces_printed_n" if printed_n else "forces"]
+    rows = function_rows(fn)
+    r = np.asarray(r_u, float).reshape(-1, 9)
+    nu = np.asarray(nu, float)
+    if rows is None:
+        return np.array([forces(m, v, p, printed_n) for m, v in zip(r, nu)]).reshape(-1, 4)
+    return rows(*r.T, *nu.T, *p)

@@ -391,3 +391,7 @@ class System(ABC):
     #: the side whose trajectories give the equation-level check its states along each
     #: scenario (:meth:`equations`); in a report the check reuses those runs
     equations_reference: str | None = None
+    #: whether :meth:`equations` reads its ``references`` (a box drawn from them); a system
+    #: whose models do not sets False, and ``crossval equations`` then runs the reference runs
+    #: on the pool beside the random states' evaluation instead of before it
+    equations_use_references: bool = True

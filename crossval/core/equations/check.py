@@ -148,9 +148,23 @@ def judge_pair(system: str, spec: EquationSpec, model: EquationModel, twin,
 def _evaluate(pairs, samples: dict[str, list[Sample]], lo: int, hi: int) -> list[Evaluated]:
     """One job: samples ``lo:hi`` of each pair of one family and twin (sharing MuJoCo's
     evaluations among them)."""
+    return _run(pairs, {model.label: samples[model.label][lo:hi] for model, _ in pairs}, lo)
+
+
+def _evaluate_along(pairs, offset: int, along: int, refs) -> tuple[dict, list[Evaluated]]:
+    """One job: the states along the reference runs ``refs`` of each pair's model (the
+    ``offset``-th of its list first), and their evaluation."""
+    chosen: dict[str, list[Sample]] = {}
+    for model, _ in pairs:
+        if model.label not in chosen:
+            chosen[model.label] = _along(model, refs, along)
+    return chosen, _run(pairs, chosen, offset)
+
+
+def _run(pairs, chosen: dict[str, list[Sample]], offset: int) -> list[Evaluated]:
     shared = Shared() if len(pairs) > 1 else None
-    out = [evaluate_pair(model, twin, samples[model.label][lo:hi], lo, shared)
-           if samples[model.label][lo:hi] else None for model, twin in pairs]
+    out = [evaluate_pair(model, twin, chosen[model.label], offset, shared)
+           if chosen[model.label] else None for model, twin in pairs]
     for ev in out:           # the caller has the samples: not sent back (pickling them is slow)
         if ev is not None:
             ev.parts = replace(ev.parts, samples=None)
@@ -200,43 +214,43 @@ def check_equations(system, params, mjcfs, *, states: int = STATES, along: int =
         now = time.perf_counter()
         stages[name] = now - mark[0]
         mark[0] = now
-    if refs is None:
-        refs = references(system, params)
+    # the reference runs beside the random states' evaluation, on the pool, where the system's
+    # models do not need them (their box is not drawn from them)
+    beside = (refs is None and along > 0 and jobs > 1
+              and not getattr(system, "equations_use_references", True))
+    if refs is None and not beside:
+        needed = along > 0 or getattr(system, "equations_use_references", True)
+        refs = references(system, params) if needed else {}
     stage("references")
-    spec: EquationSpec | None = system.equations(params, list(mjcfs), refs)
+    spec: EquationSpec | None = system.equations(params, list(mjcfs), refs or {})
     if spec is None:
         return None
     stage("models")
-    samples = {}
-    for model in spec.models:
-        # one seed for every model: models of one mechanism that draw from one physical box
-        # (the formulations of one robot) see the same states
-        rng = np.random.default_rng(seed)
-        samples[model.label] = [model.draw(rng) for _ in range(states)] + _along(model, refs, along)
+    samples = {model.label: _draws(model, seed, states) + ([] if beside else
+                                                          _along(model, refs, along))
+               for model in spec.models}
     groups: dict[tuple, list] = {}
     for model in spec.models:
         for twin in model.twins:
             groups.setdefault((model.family or model.label, twin.twin), []).append((model, twin))
+    groups = list(groups.values())
     stage("sampling")
-    work = []
-    for g, pairs in enumerate(groups.values()):
-        count = max(len(samples[model.label]) for model, _ in pairs)
-        for lo, hi in chunks(count, len(groups), jobs):
-            work.append(scheduler.Job((g, lo), partial(_evaluate, pairs, samples, lo, hi),
-                                      float(len(pairs) * (hi - lo))))
-    sizes = [len(pairs) for pairs in groups.values()]
+    work = _work(groups, samples, jobs, (partial(references, system, params), states, along)
+                 if beside else None)
     # the objects made so far (the models, the samples) live until the end: the collector need
     # not scan them again at every pass, here or in the forked workers
     gc.freeze()
     try:
         done = scheduler.raise_failed(scheduler.execute(
-            work, jobs, (lambda key, value, s: progress(
-                f"{sizes[key[0]]} pairs, samples from {key[1]}")) if progress else None))
+            work, jobs, (lambda key, value, s: progress(_progress(groups, key)))
+            if progress else None))
     finally:
         gc.unfreeze()
+    if beside:
+        _take_along(groups, samples, done, states)
     stage("evaluation")
     records: list[EquationRecord] = []
-    for g, pairs in enumerate(groups.values()):
+    for g, pairs in enumerate(groups):
         runs = sorted(key for key in done if key[0] == g)
         for p, (model, twin) in enumerate(pairs):
             evaluated = []
@@ -250,3 +264,68 @@ def check_equations(system, params, mjcfs, *, states: int = STATES, along: int =
     stage("judging")
     return EquationReport(system.name, records, states, along, seed, spec.box,
                           time.perf_counter() - start, stages_s=stages)
+
+
+def _draws(model: EquationModel, seed: int, states: int) -> list[Sample]:
+    """The model's random states: one seed for every model, so that models of one mechanism
+    that draw from one physical box (the formulations of one robot) see the same states."""
+    rng = np.random.default_rng(seed)
+    if model.draw_many is None:
+        return [model.draw(rng) for _ in range(states)]
+    out = list(model.draw_many(rng, states))
+    one = np.random.default_rng(seed)
+    for s in out[:DRAW_CHECK]:
+        d = model.draw(one)
+        if not (len(out) == states and s.t == d.t and np.array_equal(s.x, d.x)
+                and np.array_equal(s.tau, d.tau)):
+            raise ValueError(f"{model.label}: draw_many does not give draw's states (first "
+                             f"{DRAW_CHECK} compared, bit for bit)")
+    return out
+
+
+#: how many of ``draw_many``'s states are compared with ``draw``'s
+DRAW_CHECK = 5
+
+
+#: the key of the reference runs' job, when they run beside the evaluation
+REFERENCES = ("references",)
+
+
+def _work(groups: list, samples: dict, jobs: int, beside) -> list:
+    """The jobs: runs of each group's samples; with ``beside = (run_references, states,
+    along)`` also the reference runs (first) and, after them, each group's states along them."""
+    from .. import scheduler
+    work = []
+    rank = 1 if beside else 0
+    for g, pairs in enumerate(groups):
+        count = max(len(samples[model.label]) for model, _ in pairs)
+        for lo, hi in chunks(count, len(groups), jobs):
+            work.append(scheduler.Job((g, lo), partial(_evaluate, pairs, samples, lo, hi),
+                                      float(len(pairs) * (hi - lo)), rank=rank))
+    if beside:
+        run_references, states, along = beside
+        work.append(scheduler.Job(REFERENCES, run_references, 0.0, rank=0))
+        for g, pairs in enumerate(groups):
+            work.append(scheduler.Job((g, states), partial(_evaluate_along, pairs, states, along),
+                                      0.0, (("refs", REFERENCES),), rank=1))
+    return work
+
+
+def _take_along(groups: list, samples: dict, done: dict, offset: int) -> None:
+    """The states along the reference runs, drawn in the jobs that evaluated them (keys
+    ``(group, offset)``), appended to each model's samples (once per model); those jobs'
+    evaluations are left in ``done`` in their place."""
+    done.pop(REFERENCES)
+    added = set()
+    for g, pairs in enumerate(groups):
+        chosen, done[(g, offset)] = done[(g, offset)]
+        for model, _ in pairs:
+            if model.label not in added:
+                samples[model.label] = samples[model.label] + chosen[model.label]
+                added.add(model.label)
+
+
+def _progress(groups: list, key) -> str:
+    if key == REFERENCES:
+        return "reference runs"
+    return f"{len(groups[key[0]])} pairs, samples from {key[1]}"

@@ -45,7 +45,7 @@ _CONTACT_TYPES = {int(mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC),
 _EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
 
 
-@dataclass
+@dataclass(slots=True)
 class KinematicState:
     """One state's constraint velocities and map residuals, by name (m/s or rad/s)."""
 

@@ -130,10 +130,13 @@ def lookup(shared: Shared | None, kind: str, rows: np.ndarray, compute, empty: t
         n = min(len(known), K)
         if n == 0 or known.shape[1] != rows.shape[1]:
             continue
-        hit = todo[:n] & np.all(known[:n] == rows[:n], axis=1)
+        open_rows = np.flatnonzero(todo[:n])
+        hit = open_rows[np.all(known[open_rows] == rows[open_rows], axis=1)]
         for o, r in zip(out, results):
-            o[:n][hit] = r[:n][hit]
-        todo[:n] &= ~hit
+            o[hit] = r[hit]
+        todo[hit] = False
+        if not todo.any():
+            break
     index = np.flatnonzero(todo)
     if len(index):
         for o, r in zip(out, compute(index)):
@@ -170,21 +173,28 @@ class Terms:
         nv = m.nv
         M = np.empty((len(index), nv, nv))
         bias, passive, actuator = (np.empty((len(index), nv)) for _ in range(3))
-        position = [mapped.fields[k] for k in ("qpos", "mocap_pos", "mocap_quat")
-                    if k in mapped.fields]
-        last = None
+        position = np.column_stack([mapped.time[index]] + [
+            np.asarray(mapped.fields[k][index], float) for k in ("qpos", "mocap_pos", "mocap_quat")
+            if k in mapped.fields])
+        moved = np.r_[True, np.any(position[1:] != position[:-1], axis=1)]
+        # the fields that differ among the rows are written at each; the others once
+        varying = [k for k, v in mapped.fields.items()
+                   if len(index) and np.any(v[index] != v[index[0]])]
+        if len(index):
+            mapped.write(index[0], views, d)
+        pairs = [(views[k], mapped.fields[k]) for k in varying]
         full = np.zeros((nv, nv))
         for i, k in enumerate(index):
-            mapped.write(k, views, d)
-            here = (mapped.time[k],) + tuple(p[k].tobytes() for p in position)
-            if here != last:
+            d.time = float(mapped.time[k])
+            for view, values in pairs:
+                view[:] = values[k]
+            if moved[i]:
                 mujoco.mj_kinematics(m, d)
                 mujoco.mj_comPos(m, d)
                 mujoco.mj_tendon(m, d)
                 mujoco.mj_makeM(m, d)
                 mujoco.mj_transmission(m, d)
                 mujoco.mj_fullM(m, d, full)
-                last = here
             mujoco.mj_fwdVelocity(m, d)
             mujoco.mj_fwdActuation(m, d)
             M[i] = full

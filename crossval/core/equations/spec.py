@@ -197,6 +197,9 @@ class EquationModel:
         ``input_flow(tau) -> dtau/dt`` where inputs carry their own rates (a model input
         ``dX/dt`` is the rate of input ``X``): the map's velocity-product term then follows the
         inputs along the flow too; default: inputs held.
+    draw_many : callable, optional
+        ``draw_many(rng, n) -> list of Sample``: ``n`` successive ``draw(rng)`` at once, the same
+        states bit for bit (the check compares the first few with ``draw``'s).
     rhs_many : callable, optional
         ``rhs_many(t, X, tau) -> dX/dt`` (N, n_x): ``rhs`` at many states at once (``t`` (N,),
         ``X`` (N, n_x), ``tau`` (N, n_inputs)). A speed-up only: by default ``rhs`` is called
@@ -227,6 +230,7 @@ class EquationModel:
     family: str | None = None
     input_flow: Callable[[np.ndarray], np.ndarray] | None = None
     rhs_many: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None
+    draw_many: Callable[[np.random.Generator, int], list[Sample]] | None = None
     mass_matrix_many: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None
 
     def __post_init__(self):

@@ -89,6 +89,7 @@ class ButterflySystem(System):
         return runs.run_model1(params, scenario)
 
     equations_reference = "model1"
+    equations_use_references = False         # the box is fixed: see equations.py
 
     def equations(self, params, mjcfs, references):
         from .equations import spec

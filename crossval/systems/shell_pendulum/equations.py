@@ -1,8 +1,10 @@
 """The shell pendulum's formulations for the equation-level check (:mod:`crossval.core.equations`).
 
-Every formulation A-F (state ``[q1, q2, q1', q2']`` in its own coordinates, compiled
-right-hand side, generated mass matrix) and its excess-reaction-torque variant, against both
-twins.  The state map is the twins' own (:meth:`.twin.ShellPendulumSim.write_state`) after
+Every formulation A-F (state ``[q1, q2, q1', q2']`` in its own coordinates, generated
+right-hand side and mass matrix) and its excess-reaction-torque variant, against both twins.
+The right-hand side is the text numba compiles for the runs (:mod:`analytic.shell_pendulum.
+compiled`), run here as Python, state by state and on arrays of states at once
+(:mod:`analytic.held.rows`): the check needs no numba.  The state map is the twins' own (:meth:`.twin.ShellPendulumSim.write_state`) after
 ``[theta_b, theta_p] = S q``; it is linear in the rates with constant coefficients, so its
 Jacobian is exact (the map at unit rates) and ``d qvel/dt`` at held rates is zero.
 
@@ -17,7 +19,7 @@ from functools import partial
 import mujoco
 import numpy as np
 
-from analytic.shell_pendulum.compiled import compiled_rhs, parameter_vector
+from analytic.shell_pendulum.compiled import parameter_vector, python_rhs
 from analytic.shell_pendulum.formulations import FORMULATIONS
 from analytic.held.rows import rhs_rows
 from analytic.shell_pendulum.inertia import mass_matrices, mass_matrix
@@ -52,6 +54,17 @@ def _draw(S_inv: np.ndarray, rng: np.random.Generator) -> Sample:
     return Sample(0.0, np.concatenate([S_inv @ theta, S_inv @ rate]), tau)
 
 
+def _draw_many(S_inv: np.ndarray, rng: np.random.Generator, n: int) -> list[Sample]:
+    """``n`` successive :func:`_draw` at once (the same five uniform numbers per state, in
+    order: the same states bit for bit)."""
+    low = np.array([-ANGLE, -ANGLE, -RATE, -RATE, -TORQUE])
+    u = rng.uniform(low, -low, (n, 5))
+    theta = np.round(u[:, :2] / GRID) * GRID
+    rate = np.round(u[:, 2:4] / GRID) * GRID
+    X = np.column_stack([theta @ S_inv.T, rate @ S_inv.T])
+    return [Sample(0.0, X[k], u[k, 4:5].copy()) for k in range(n)]
+
+
 def _along(conv: np.ndarray, ref, n: int) -> list[Sample]:
     """``n`` states of the reference run (formulation C) in another formulation's coordinates,
     each with the torque held from that instant (the last one's: the last period's)."""
@@ -72,18 +85,9 @@ def _rhs(rhs, p, t, x, tau):
     return out
 
 
-def _rhs_many(rhs, p, T, X, TAU):
-    """``rhs`` at every row: its generated code on arrays (:func:`analytic.held.rows.rhs_rows`),
-    else the compiled function called row by row."""
-    rows = rhs_rows(rhs)
-    if rows is not None:
-        return rows(T, X, TAU, p)
-    X = np.ascontiguousarray(X, float)
-    TAU = np.ascontiguousarray(TAU, float)
-    out = np.empty_like(X)
-    for k in range(len(X)):
-        rhs(float(T[k]), X[k], TAU[k], p, out[k])
-    return out
+def _rhs_many(rows, p, T, X, TAU):
+    """The right-hand side at every row at once."""
+    return rows(T, X, TAU, p)
 
 
 def _mass(name, p, t, x, tau):
@@ -151,9 +155,10 @@ def _model(params, paths, name: str, excess: bool, maps) -> EquationModel:
             "(the paper's excess-reaction-torque error)")
     return EquationModel(
         numeric.label, SPEEDS, ("rad/s", "rad/s"), (2, 3), (INPUT,),
-        partial(_rhs, compiled_rhs(name), p), maps,
+        partial(_rhs, python_rhs(name), p), maps,
         partial(_draw, np.round(form.S_inv)), partial(_along, conv),
-        rhs_many=partial(_rhs_many, compiled_rhs(name), p),
+        rhs_many=partial(_rhs_many, rhs_rows(python_rhs(name)), p),
+        draw_many=partial(_draw_many, np.round(form.S_inv)),
         mass_matrix=partial(_mass, name, params.as_tuple()),
         mass_matrix_many=partial(_mass_many, name, params.as_tuple()),
         expected=expected,

@@ -127,6 +127,7 @@ class ShellPendulum(System):
         return section.section(result)
 
     equations_reference = REFERENCE
+    equations_use_references = False         # the box is fixed: see equations.py
 
     def equations(self, params, mjcfs, references):
         from .equations import spec

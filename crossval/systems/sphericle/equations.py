@@ -26,9 +26,10 @@ import numpy as np
 
 from analytic.sphericle.compiled import dynamic_rhs, parameter_vector
 from analytic.sphericle.dynamics import param_tuple
-from analytic.sphericle.inertia import forces, mass_matrix
+from analytic.held.rows import rhs_rows
+from analytic.sphericle.inertia import forces, forces_rows, mass_matrices, mass_matrix
 from analytic.sphericle.params import PARAM_NAMES
-from analytic.sphericle.rotations import quat_to_mat
+from analytic.sphericle.rotations import quat_mul, quat_to_mat
 from crossval.core.equations import (EquationModel, EquationSpec, ExpectedDefect, ExpectedTerm,
                                      Sample, TwinMap, evenly)
 from crossval.core.mjcf import load_model
@@ -83,10 +84,41 @@ def _jacobian(rho, t, x, tau) -> np.ndarray:
     return J
 
 
+def _rotations(Q: np.ndarray) -> np.ndarray:
+    """:func:`_rotation` of each row of ``Q`` (N, 4) -> (N, 3, 3)."""
+    out = np.empty((len(Q), 3, 3))
+    for k, q in enumerate(Q):
+        out[k] = _rotation(q)
+    return out
+
+
+def _jacobians(rho, T, X, TAU) -> np.ndarray:
+    """:func:`_jacobian` at every row (N, 9, 4)."""
+    Rs_T = np.swapaxes(_rotations(X[:, 2:6]), 1, 2)
+    J = np.zeros((len(T), 9, 4))
+    J[:, 0, 1], J[:, 1, 0] = rho, -rho
+    J[:, 3:6, 0], J[:, 3:6, 1] = Rs_T[:, :, 0], Rs_T[:, :, 1]
+    J[:, 7, 2] = J[:, 8, 3] = 1.0
+    return J
+
+
 def _put(rho, acts, model, data, t, x, tau) -> None:
     data.qpos[:] = qpos_from_state(model, x, rho)
     data.qvel[:] = _jacobian(rho, t, x, tau) @ x[10:14]
     data.ctrl[acts] = tau
+
+
+def _put_many(rho, acts, model, T, X, TAU) -> dict:
+    """:func:`_put` at every row."""
+    qpos = np.tile(model.qpos0, (len(T), 1))
+    qpos[:, :2], qpos[:, 2] = X[:, :2], rho
+    qs = X[:, 2:6] / np.linalg.norm(X[:, 2:6], axis=1, keepdims=True)
+    qpos[:, 3:7] = qs
+    qpos[:, 7:11] = quat_mul((qs * [1, -1, -1, -1]).T, X[:, 6:10].T).T
+    qvel = np.einsum("kvn,kn->kv", _jacobians(rho, T, X, TAU), X[:, 10:14])
+    ctrl = np.zeros((len(T), model.nu))
+    ctrl[:, acts] = TAU
+    return {"qpos": qpos, "qvel": qvel, "ctrl": ctrl}
 
 
 def _rhs(rhs, p, t, x, tau):
@@ -95,8 +127,17 @@ def _rhs(rhs, p, t, x, tau):
     return out
 
 
+def _rhs_many(rows, p, T, X, TAU):
+    """The right-hand side at every row at once."""
+    return rows(T, X, TAU, p)
+
+
 def _mass(P, t, x, tau):
     return mass_matrix(_rotation(x[6:10]), P)
+
+
+def _mass_many(P, T, X, TAU):
+    return mass_matrices(_rotations(X[:, 6:10]), P)
 
 
 def _printed_inertia_rhs(correct, P, P0, fbar, t, x, tau):
@@ -104,6 +145,15 @@ def _printed_inertia_rhs(correct, P, P0, fbar, t, x, tau):
     out = correct(t, x, tau)
     R = _rotation(x[6:10])
     out[10:14] = np.linalg.solve(mass_matrix(R, P0), fbar @ tau - forces(R, x[10:14], P))
+    return out
+
+
+def _printed_inertia_rhs_many(correct, P, P0, fbar, T, X, TAU):
+    """:func:`_printed_inertia_rhs` at every row."""
+    out = correct(T, X, TAU)
+    R = _rotations(X[:, 6:10])
+    b = TAU @ fbar.T - forces_rows(R, X[:, 10:14], P)
+    out[:, 10:14] = np.linalg.solve(mass_matrices(R, P0), b[:, :, None])[:, :, 0]
     return out
 
 
@@ -118,11 +168,17 @@ def spec(params, paths, references) -> EquationSpec:
     acts = [model.actuator(name).id for name in MODEL_INPUTS]
     rho = params.shell_radius
     twin = TwinMap("mujoco", path, partial(_put, rho, acts), jacobian=partial(_jacobian, rho),
-                   drift=lambda t, x, tau, xdot: np.zeros(9), devices=(DEVICE,))
+                   drift=lambda t, x, tau, xdot: np.zeros(9), devices=(DEVICE,),
+                   put_many=partial(_put_many, rho, acts),
+                   jacobian_many=partial(_jacobians, rho),
+                   drift_many=lambda T, X, TAU, XDOT: np.zeros((len(T), 9)))
     P = param_tuple(params)
     P0 = tuple(0.0 if n in ("I_ux", "I_uy") else v for n, v in zip(PARAM_NAMES, P))
     fbar = params.input_matrix
-    correct = partial(_rhs, dynamic_rhs(False), parameter_vector(params))
+    pv = parameter_vector(params)
+    rhs = {printed: dynamic_rhs(printed, python=True) for printed in (False, True)}
+    correct = partial(_rhs, rhs[False], pv)
+    correct_many = partial(_rhs_many, rhs_rows(rhs[False]), pv)
     # where the deliberately wrong models differ, at a generic state (seeded)
     probe = np.random.default_rng(7)
     R, nu = quat_to_mat(_quat(probe)), probe.uniform(-1, 1, 4)
@@ -131,14 +187,16 @@ def spec(params, paths, references) -> EquationSpec:
                    float(np.max(np.abs(forces(R, nu, P)))))
     m_rows = _rows(Mb - mass_matrix(R, P0), float(np.max(np.abs(Mb))))
 
-    def make(label, rhs, expected=None, description="", inertia=P):
+    def make(label, rhs, many, expected=None, description="", inertia=P):
         return EquationModel(label, SPEEDS, ("rad/s",) * 4, (10, 11, 12, 13), MODEL_INPUTS, rhs,
                              (twin,), _draw, _along, mass_matrix=partial(_mass, inertia),
                              expected=expected, description=description, equation_notes=NOTES,
-                             family="route A")
+                             family="route A", rhs_many=many,
+                             mass_matrix_many=partial(_mass_many, inertia))
     models = (
-        make(ANALYTIC, correct, description="route A (Kane's equations in the quasi-velocities)"),
-        make(PRINTED_N, partial(_rhs, dynamic_rhs(True), parameter_vector(params)),
+        make(ANALYTIC, correct, correct_many,
+             description="route A (Kane's equations in the quasi-velocities)"),
+        make(PRINTED_N, partial(_rhs, rhs[True], pv), partial(_rhs_many, rhs_rows(rhs[True]), pv),
              ExpectedDefect(tuple(ExpectedTerm(SPEEDS[i], "velocity",
                                                "even in the speeds (Coriolis, centrifugal)")
                                   for i in n_rows),
@@ -146,6 +204,7 @@ def spec(params, paths, references) -> EquationSpec:
                             "n1 (an erratum of the paper's N)"),
              "route A with the print's N (no nu_j^2 terms)"),
         make(PRINTED_INERTIA, partial(_printed_inertia_rhs, correct, P, P0, fbar),
+             partial(_printed_inertia_rhs_many, correct_many, P, P0, fbar),
              ExpectedDefect(tuple(ExpectedTerm(SPEEDS[i], "inertia", "*") for i in m_rows),
                             "the print's M-bar leaves out the cart's I_ux and I_uy (the "
                             "errata table's I_ux = I_uy = 0)"),

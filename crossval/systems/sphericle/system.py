@@ -78,6 +78,7 @@ class Sphericle(System):
 
     # -- the harness's generic studies and the animation --------------------------------
     equations_reference = ANALYTIC
+    equations_use_references = False         # the box is fixed: see equations.py
 
     def equations(self, params: Params, mjcfs: Sequence[Path], references):
         from .equations import spec
