@@ -81,3 +81,27 @@ def function_rows(fn) -> Callable[..., np.ndarray] | None:
         n = max((np.size(a) for a in args), default=1)
         return np.column_stack([np.broadcast_to(np.asarray(v, float), (n,)) for v in values])
     return rows
+
+
+def as_rows(fn) -> Callable[..., np.ndarray]:
+    """:func:`function_rows` of ``fn``, or, where its code cannot run on arrays, ``fn`` called
+    state by state (the same rows, slower)."""
+    rows = function_rows(fn)
+    if rows is not None:
+        return rows
+
+    def by_state(*args):
+        n = max((np.size(a) for a in args), default=1)
+        cols = [np.broadcast_to(np.asarray(a, float), (n,)) for a in args]
+        return np.array([fn(*(c[k] for c in cols)) for k in range(n)], float).reshape(n, -1)
+    return by_state
+
+
+def rhs_by_state(rhs, T, X, U, p) -> np.ndarray:
+    """``dX/dt`` (N, n_x) of any ``rhs(t, x, u, p, out)`` (a compiled one), called row by row."""
+    X = np.ascontiguousarray(X, float)
+    U = np.ascontiguousarray(U, float)
+    out = np.empty_like(X)
+    for k in range(len(X)):
+        rhs(float(T[k]), X[k], U[k], p, out[k])
+    return out

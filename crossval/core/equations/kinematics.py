@@ -74,6 +74,9 @@ class KinematicProbe:
         self.d = mujoco.MjData(self.m)
         mujoco.mj_resetData(self.m, self.d)
         self._views = fields_of(self.d)
+        #: each geom's family name (:func:`_family`), looked up once
+        self._families = [_family(_name(self.m, mujoco.mjtObj.mjOBJ_GEOM, g, "geom"))
+                          for g in range(self.m.ngeom)]
         self.devices = []
         for name in twin.devices:
             i = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
@@ -139,9 +142,8 @@ class KinematicProbe:
             c = d.contact[i]
             if c.dist > limit:
                 continue
-            g1 = _name(m, mujoco.mjtObj.mjOBJ_GEOM, c.geom[0], "geom")
-            g2 = _name(m, mujoco.mjtObj.mjOBJ_GEOM, c.geom[1], "geom")
-            groups.setdefault(f"contact {_family(g1)}/{_family(g2)}", []).append(c)
+            g1, g2 = self._families[c.geom[0]], self._families[c.geom[1]]
+            groups.setdefault(f"contact {g1}/{g2}", []).append(c)
         for key, cs in groups.items():
             nearest = min(c.dist for c in cs)
             for c in cs:
@@ -197,8 +199,8 @@ class KinematicProbe:
 
     def _many_forms(self, T, X, TAU, XDOT) -> dict[str, np.ndarray]:
         """Each many-state form against its one-state form, per row, relative to the largest
-        value compared: ``rhs_many``, ``mass_matrix_many``, ``jacobian_many``, ``drift_many``,
-        ``put_many``."""
+        value compared: ``rhs_many``, ``mass_matrix_many``, ``with_speeds_many``,
+        ``jacobian_many``, ``drift_many``, ``put_many``."""
         probe, model = self.probe, self.probe.model
         out = {}
         rows = list(zip(T, X, TAU))
@@ -210,6 +212,10 @@ class KinematicProbe:
             one = np.array([np.asarray(model.mass_matrix(t, x, tau), float) for t, x, tau in rows])
             out[MANY_FORMS["mass"]] = _relative(many.reshape(len(T), -1),
                                                 one.reshape(len(T), -1))
+        if model.with_speeds_many is not None and model.with_speeds is not None:
+            U = X[:, list(model.speed_index)][::-1].copy()      # other speeds than the rows'
+            one = np.array([model.set_speeds(x, u) for x, u in zip(X, U)], float)
+            out[MANY_FORMS["speeds"]] = _relative(model.set_speeds_many(X, U), one)
         twin = probe.twin
         if twin.jacobian_many is not None:
             one = np.array([np.asarray(twin.jacobian(t, x, tau), float) for t, x, tau in rows])
@@ -241,7 +247,8 @@ def _relative(many: np.ndarray, one: np.ndarray) -> np.ndarray:
 #: must give what the one-state forms give: compared relative to the largest value, at least 1)
 MANY_FORMS = {"rhs": "rhs_many matches rhs", "mass": "mass_matrix_many matches mass_matrix",
               "put": "put_many matches put", "jacobian": "jacobian_many matches jacobian",
-              "drift": "drift_many matches drift"}
+              "drift": "drift_many matches drift",
+              "speeds": "with_speeds_many matches with_speeds"}
 
 
 #: the name of the map check of a closed-form velocity-product term (where a system gives one)

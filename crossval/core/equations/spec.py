@@ -197,6 +197,9 @@ class EquationModel:
         ``input_flow(tau) -> dtau/dt`` where inputs carry their own rates (a model input
         ``dX/dt`` is the rate of input ``X``): the map's velocity-product term then follows the
         inputs along the flow too; default: inputs held.
+    with_speeds_many : callable, optional
+        ``with_speeds_many(X, U) -> X'`` (N, n_x): ``with_speeds`` at many states at once;
+        a speed-up compared with ``with_speeds`` like ``rhs_many``.
     draw_many : callable, optional
         ``draw_many(rng, n) -> list of Sample``: ``n`` successive ``draw(rng)`` at once, the same
         states bit for bit (the check compares the first few with ``draw``'s).
@@ -231,6 +234,7 @@ class EquationModel:
     input_flow: Callable[[np.ndarray], np.ndarray] | None = None
     rhs_many: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None
     draw_many: Callable[[np.random.Generator, int], list[Sample]] | None = None
+    with_speeds_many: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
     mass_matrix_many: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None
 
     def __post_init__(self):
@@ -254,6 +258,8 @@ class EquationModel:
 
     def set_speeds_many(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """:meth:`set_speeds` row by row: (N, n_x) and (N, n_speeds) -> (N, n_x)."""
+        if self.with_speeds_many is not None and self.with_speeds is not None:
+            return _rows(self.with_speeds_many(X, U), np.shape(X), f"{self.label}: with_speeds_many")
         if self.with_speeds is not None:
             return np.array([self.set_speeds(x, u) for x, u in zip(X, U)], float).reshape(
                 np.shape(X))

@@ -25,6 +25,7 @@ from functools import partial
 import numpy as np
 
 from analytic.butterfly import excess, generated, reduced
+from analytic.held.rows import as_rows, rhs_by_state
 from crossval.core.equations import (EquationModel, EquationSpec, ExpectedDefect, ExpectedTerm,
                                      Sample, TwinMap, evenly)
 from crossval.core.mjcf import load_model
@@ -138,6 +139,25 @@ class _Layout:
         out[self.rows] = rows4
         return out
 
+    def write_many(self, model, qpos4, rates4: np.ndarray, tau: np.ndarray) -> dict:
+        """:meth:`write` at N states: ``qpos4`` four (N,) arrays, ``rates4`` (N, 4), ``tau``
+        (N, 1): the fields ``put_many`` returns."""
+        theta, x, z, phi = qpos4
+        qpos = np.tile(model.qpos0, (len(theta), 1))
+        qpos[:, self.qa] = theta
+        qpos[:, self.qb], qpos[:, self.qb + 1], qpos[:, self.qb + 2] = x, 0.0, z
+        qpos[:, self.qb + 3], qpos[:, self.qb + 4] = np.cos(phi / 2), 0.0
+        qpos[:, self.qb + 5], qpos[:, self.qb + 6] = np.sin(phi / 2), 0.0
+        ctrl = np.zeros((len(theta), model.nu))
+        ctrl[:, self.act] = tau[:, 0] / self.gear
+        return {"qpos": qpos, "qvel": self.spread_many(rates4), "ctrl": ctrl}
+
+    def spread_many(self, rows4: np.ndarray) -> np.ndarray:
+        """:meth:`spread` at N states: (N, 4, ...) to (N, nv, ...)."""
+        out = np.zeros((len(rows4), self.nv) + rows4.shape[2:])
+        out[:, self.rows] = rows4
+        return out
+
 
 class _Reduced:
     """Model 1's map (ball on the exact centre path, spinning by the rolling rule ``variant``)."""
@@ -145,6 +165,7 @@ class _Reduced:
     def __init__(self, layout: _Layout, params, variant: str):
         self.lay, self.params, self.variant = layout, params, variant
         self.out = reduced.compiled(variant)[1]
+        self._out_rows = as_rows(self.out)
         self.pv = params.vector()
         o, rho = params.outline, params.rho
         self.k = (lambda b: o.centre_path_speed(b) / rho) if variant == "centre" else (
@@ -178,13 +199,38 @@ class _Reduced:
         o = self.out(x[0], x[1], x[2], x[3], *self.pv)
         return self.lay.spread(np.array([0.0, o[4], o[5], self.dk(x[1]) * x[3] ** 2]))
 
+    # -- the same at N states at once (the generated code and the outline's sums on arrays) --
+    def _J4_many(self, X) -> tuple[np.ndarray, np.ndarray]:
+        o = self._out_rows(*X[:, :4].T, *self.pv)
+        J4 = np.zeros((len(X), 4, 2))
+        J4[:, 0, 0] = J4[:, 3, 0] = 1.0
+        J4[:, 1, 0], J4[:, 1, 1], J4[:, 2, 0], J4[:, 2, 1] = o[:, 6], o[:, 7], o[:, 8], o[:, 9]
+        J4[:, 3, 1] = self.k(X[:, 1])
+        return J4, o
+
+    def put_many(self, model, T, X, TAU) -> dict:
+        J4, o = self._J4_many(X)
+        phi = X[:, 0] + self.arc(X[:, 1]) / self.params.rho
+        rates = np.einsum("kij,kj->ki", J4, X[:, 2:4])
+        return self.lay.write_many(model, (X[:, 0], o[:, 0], o[:, 1], phi), rates, TAU)
+
+    def jacobian_many(self, T, X, TAU) -> np.ndarray:
+        return self.lay.spread_many(self._J4_many(X)[0])
+
+    def drift_many(self, T, X, TAU, XDOT) -> np.ndarray:
+        o = self._out_rows(*X[:, :4].T, *self.pv)
+        rows = np.column_stack([np.zeros(len(X)), o[:, 4], o[:, 5],
+                                self.dk(X[:, 1]) * X[:, 3] ** 2])
+        return self.lay.spread_many(rows)
+
 
 class _Excess:
     """Model 2's map: its coordinates and rates as they are."""
 
     def __init__(self, layout: _Layout, params):
         self.lay, self.params = layout, params
-        self.G, self.Gd, _ = excess.compiled()
+        self.G, self.Gd, P = excess.compiled()
+        self._G_rows, self._Gd_rows, self._P_rows = (as_rows(f) for f in (self.G, self.Gd, P))
         self.pv = params.vector()
 
     def put(self, model, data, t, x, tau) -> None:
@@ -205,6 +251,38 @@ class _Excess:
         dep = np.linalg.solve(G[:, 1:4], -np.array(self.Gd(*x, *self.pv)))
         return self.lay.spread(np.array([0.0, *dep]))
 
+    # -- the same at N states at once --------------------------------------------------------
+    def put_many(self, model, T, X, TAU) -> dict:
+        return self.lay.write_many(model, tuple(X[:, 0:4].T), X[:, 5:9], TAU)
+
+    def null_many(self, X) -> tuple[np.ndarray, np.ndarray]:
+        G = self._G_rows(*X.T, *self.pv).reshape(len(X), 3, 5)
+        N = np.zeros((len(X), 5, 2))
+        N[:, 0, 0] = N[:, 4, 1] = 1.0
+        N[:, 1:4] = np.linalg.solve(G[:, :, 1:4], -G[:, :, [0, 4]])
+        return N, G
+
+    def jacobian_many(self, T, X, TAU) -> np.ndarray:
+        return self.lay.spread_many(self.null_many(X)[0][:, :4])
+
+    def drift_many(self, T, X, TAU, XDOT) -> np.ndarray:
+        _, G = self.null_many(X)
+        dep = np.linalg.solve(G[:, :, 1:4], -self._Gd_rows(*X.T, *self.pv)[:, :, None])[:, :, 0]
+        return self.lay.spread_many(np.column_stack([np.zeros(len(X)), dep]))
+
+    def with_speeds_many(self, X, U) -> np.ndarray:
+        """:func:`_excess_rates` at N states: the positions kept, (theta', beta') = U and the
+        other rates from G q' = 0 (:func:`analytic.butterfly.excess.consistent_state`)."""
+        theta, beta = X[:, 0], X[:, 4]
+        P = self._P_rows(theta, beta, *self.pv)
+        out = np.zeros_like(X)
+        out[:, 0], out[:, 1], out[:, 2], out[:, 3], out[:, 4] = theta, P[:, 0], P[:, 1], X[:, 3], beta
+        out[:, 5], out[:, 9] = U[:, 0], U[:, 1]
+        G = self._G_rows(*out.T, *self.pv).reshape(len(X), 3, 5)
+        rhs = -np.einsum("kij,kj->ki", G[:, :, [0, 4]], U)
+        out[:, 6:9] = np.linalg.solve(G[:, :, 1:4], rhs[:, :, None])[:, :, 0]
+        return out
+
 
 def _excess_rates(params, x: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Model 2's state with (theta', beta') = u and the other rates from G q' = 0."""
@@ -219,10 +297,26 @@ def _excess_mass(excess_map, params, t, x, tau):
     return N.T @ M @ N
 
 
+def _excess_mass_many(excess_map, params, T, X, TAU):
+    N, _ = excess_map.null_many(X)
+    M = np.diag([params.frame_inertia, params.ball_mass, params.ball_mass, params.ball_inertia, 0.0])
+    return np.swapaxes(N, 1, 2) @ M @ N
+
+
+def _reduced_mass_many(mh_rows, pv, T, X, TAU):
+    m = mh_rows(*X[:, :4].T, *pv)
+    return np.stack([m[:, 0], m[:, 1], m[:, 1], m[:, 2]], axis=1).reshape(-1, 2, 2)
+
+
+def _rhs_many(rhs, p, T, X, TAU):
+    return rhs_by_state(rhs, T, X, TAU, p)
+
+
 def _twin(path, m, offset: float) -> TwinMap:
     return TwinMap("mujoco", path, m.put, jacobian=m.jacobian, drift=m.drift,
                    kinematic_tolerance=KINEMATIC, contact_distance=CONTACT_DISTANCE,
-                   contact_offset=offset)
+                   contact_offset=offset, put_many=m.put_many, jacobian_many=m.jacobian_many,
+                   drift_many=m.drift_many)
 
 
 def spec(params, paths, references) -> EquationSpec:
@@ -243,19 +337,22 @@ def spec(params, paths, references) -> EquationSpec:
             "the model's rolling term is the outline's arc length |c'| instead of the centre "
             "path's s_p' = |c'| + rho gamma' (the other public variant): its ball spins at a "
             "rate MuJoCo's contacts do not allow")
+        rhs, p = generated.compiled_rhs(f"model1_{variant}"), reduced.parameter_vector(params)
         models.append(EquationModel(
-            label, speeds, units, (2, 3), (CHANNEL,),
-            partial(_rhs, generated.compiled_rhs(f"model1_{variant}"), reduced.parameter_vector(params), 4),
+            label, speeds, units, (2, 3), (CHANNEL,), partial(_rhs, rhs, p, 4),
             (_twin(path, _Reduced(layout, params, variant), offset),), _reduced_draw,
             partial(_along, np.asarray), mass_matrix=partial(_reduced_mass, m, pv),
             expected=expected, description=f"model 1, {variant} rolling rule",
-            equation_notes=notes))
+            equation_notes=notes, rhs_many=partial(_rhs_many, rhs, p),
+            mass_matrix_many=partial(_reduced_mass_many, as_rows(m), pv)))
     ex = _Excess(layout, params)
+    rhs, p = excess.compiled_rhs(), excess.parameter_vector(params, BAUMGARTE)
     models.append(EquationModel(
-        "model2", speeds, units, (5, 9), (CHANNEL,),
-        partial(_rhs, excess.compiled_rhs(), excess.parameter_vector(params, BAUMGARTE), 10),
+        "model2", speeds, units, (5, 9), (CHANNEL,), partial(_rhs, rhs, p, 10),
         (_twin(path, ex, offset),), partial(_excess_draw, params),
         partial(_along, lambda s: excess.consistent_state(params, *s)),
         mass_matrix=partial(_excess_mass, ex, params), with_speeds=partial(_excess_rates, params),
-        description="model 2, excess coordinates with multipliers", equation_notes=notes))
+        description="model 2, excess coordinates with multipliers", equation_notes=notes,
+        rhs_many=partial(_rhs_many, rhs, p), with_speeds_many=ex.with_speeds_many,
+        mass_matrix_many=partial(_excess_mass_many, ex, params)))
     return EquationSpec(tuple(models), BOX)
