@@ -78,7 +78,23 @@ def _planted_rhs(model):
     return replace(model, rhs_many=rhs_many)
 
 
-@pytest.mark.parametrize("plant, form", [(_planted_put, "put"), (_planted_rhs, "rhs")])
+def _planted_twin(field):
+    def plant(model):
+        def many(*args, one=getattr(model.twins[0], field)):
+            return np.asarray(one(*args)) + 1e-6
+        return replace(model, twins=(replace(model.twins[0], **{field: many}),) + model.twins[1:])
+    return plant
+
+
+def _planted_mass(model):
+    def many(T, X, TAU, one=model.mass_matrix_many):
+        return one(T, X, TAU) * (1.0 + 1e-6)
+    return replace(model, mass_matrix_many=many)
+
+
+@pytest.mark.parametrize("plant, form", [
+    (_planted_put, "put"), (_planted_rhs, "rhs"), (_planted_mass, "mass"),
+    (_planted_twin("jacobian_many"), "jacobian"), (_planted_twin("drift_many"), "drift")])
 def test_a_many_state_form_that_differs_fails_the_map_record_under_its_name(plant, form):
     records = _records(_Edited(get_system("shell_pendulum"), plant), states=40)
     r = records[("analytic_C", "mujoco_planar", "state map")]
@@ -108,3 +124,34 @@ def test_distinct_rows_keep_their_first_order_and_tell_signed_zeros_apart():
     first, inverse = distinct(group, tau)
     assert first.tolist() == [0, 1, 4, 6, 7, 8]
     assert inverse.tolist() == [0, 1, 0, 1, 2, 2, 3, 4, 5, 5, 5, 5]
+
+
+def test_a_draw_many_that_differs_from_draw_is_refused():
+    def plant(model):
+        def many(rng, n, one=model.draw_many):
+            out = one(rng, n)
+            return [out[0]._replace(x=out[0].x + 1e-12)] + out[1:]
+        return replace(model, draw_many=many)
+    with pytest.raises(ValueError, match="draw_many does not give draw's states"):
+        _records(_Edited(get_system("shell_pendulum"), plant), states=10)
+
+
+def test_the_reference_runs_go_beside_the_evaluation_only_where_the_models_do_not_read_them():
+    """With two processes the shell's reference runs are a job of the pool (its models' box
+    does not come from them), and the records are those of one process, bit for bit."""
+    system = get_system("shell_pendulum")
+    paths, params = load(system)
+    one = check_equations(system, params, paths, states=30, along=4, jobs=1)
+    two = check_equations(system, params, paths, states=30, along=4, jobs=2)
+    assert "references beside" in two.stages_s and "references beside" not in one.stages_s
+    a, b = one.to_json(), two.to_json()
+    for r in a["records"] + b["records"]:
+        r.pop("wall_s")
+    assert a["records"] == b["records"]
+    assert system.equations_use_references is False
+
+    class Reads(_Edited):
+        equations_use_references = True
+    reads = check_equations(Reads(system, lambda m: m), params, paths, states=10, along=2,
+                            jobs=2)
+    assert "references beside" not in reads.stages_s

@@ -240,10 +240,14 @@ def check_equations(system, params, mjcfs, *, states: int = STATES, along: int =
     # the objects made so far (the models, the samples) live until the end: the collector need
     # not scan them again at every pass, here or in the forked workers
     gc.freeze()
+
+    def on_done(key, value, seconds):
+        if key == REFERENCES:
+            stages["references beside"] = seconds
+        if progress:
+            progress(_progress(groups, key))
     try:
-        done = scheduler.raise_failed(scheduler.execute(
-            work, jobs, (lambda key, value, s: progress(_progress(groups, key)))
-            if progress else None))
+        done = scheduler.raise_failed(scheduler.execute(work, jobs, on_done))
     finally:
         gc.unfreeze()
     if beside:

@@ -135,7 +135,7 @@ class KinematicProbe:
         of ``front_edge``), the nearest, and those within a thousandth of ``contact_distance`` of it
         (a ball over a vertex of a capsule chain touches both capsules); each nearer than
         ``contact_distance`` or penetrating."""
-        m, d = self.m, self.d
+        d = self.d
         limit = self.probe.twin.contact_distance
         groups: dict[str, list] = {}
         for i in range(d.ncon):
@@ -169,6 +169,8 @@ class KinematicProbe:
         the map's many-state forms with their one-state forms where they have them."""
         probe, model = self.probe, self.probe.model
         R, nv = len(samples), probe.m.nv
+        if R == 0:
+            return []
         T = np.array([s.t for s in samples], float)
         X = np.array([np.asarray(s.x, float) for s in samples], float).reshape(R, -1)
         TAU = np.array([np.asarray(s.tau, float) for s in samples], float).reshape(
