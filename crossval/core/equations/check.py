@@ -99,7 +99,7 @@ def evaluate_pair(model: EquationModel, twin, samples: list[Sample], offset: int
 #: this process's probes, by (model, twin) object identity (each holds its compiled model and
 #: data; a forked worker evaluating several runs of a pair builds them once)
 _PROBES: dict[tuple[int, int], tuple] = {}
-_PROBES_KEPT = 64
+_PROBES_KEPT = 32
 
 
 def _probe(model: EquationModel, twin, shared: Shared | None) -> TwinProbe:
@@ -250,6 +250,7 @@ def check_equations(system, params, mjcfs, *, states: int = STATES, along: int =
         done = scheduler.raise_failed(scheduler.execute(work, jobs, on_done))
     finally:
         gc.unfreeze()
+        _PROBES.clear()            # this process's (one job at a time), not kept past the check
     if beside:
         _take_along(groups, samples, done, states)
     stage("evaluation")

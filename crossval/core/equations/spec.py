@@ -259,7 +259,8 @@ class EquationModel:
     def set_speeds_many(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """:meth:`set_speeds` row by row: (N, n_x) and (N, n_speeds) -> (N, n_x)."""
         if self.with_speeds_many is not None and self.with_speeds is not None:
-            return _rows(self.with_speeds_many(X, U), np.shape(X), f"{self.label}: with_speeds_many")
+            return _rows(self.with_speeds_many(X, U), np.shape(X),
+                         f"{self.label}: with_speeds_many")
         if self.with_speeds is not None:
             return np.array([self.set_speeds(x, u) for x, u in zip(X, U)], float).reshape(
                 np.shape(X))

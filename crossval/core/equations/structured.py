@@ -79,7 +79,8 @@ class Splitter:
         self.model, self.probe = model, probe
         self.with_mass = model.mass_matrix is not None
 
-    def values(self, b: Batch, mass: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def values(self, b: Batch, mass: np.ndarray | None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(P, scale, bound)``, each (N, n), of a batch (``mass``: the model's mass matrices
         at its states, when it has one)."""
         terms = b.terms()

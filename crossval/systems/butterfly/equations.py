@@ -276,7 +276,8 @@ class _Excess:
         theta, beta = X[:, 0], X[:, 4]
         P = self._P_rows(theta, beta, *self.pv)
         out = np.zeros_like(X)
-        out[:, 0], out[:, 1], out[:, 2], out[:, 3], out[:, 4] = theta, P[:, 0], P[:, 1], X[:, 3], beta
+        out[:, 0], out[:, 1], out[:, 2] = theta, P[:, 0], P[:, 1]
+        out[:, 3], out[:, 4] = X[:, 3], beta
         out[:, 5], out[:, 9] = U[:, 0], U[:, 1]
         G = self._G_rows(*out.T, *self.pv).reshape(len(X), 3, 5)
         rhs = -np.einsum("kij,kj->ki", G[:, :, [0, 4]], U)
@@ -298,8 +299,10 @@ def _excess_mass(excess_map, params, t, x, tau):
 
 
 def _excess_mass_many(excess_map, params, T, X, TAU):
+    """:func:`_excess_mass` at every row."""
     N, _ = excess_map.null_many(X)
-    M = np.diag([params.frame_inertia, params.ball_mass, params.ball_mass, params.ball_inertia, 0.0])
+    M = np.diag([params.frame_inertia, params.ball_mass, params.ball_mass, params.ball_inertia,
+                 0.0])
     return np.swapaxes(N, 1, 2) @ M @ N
 
 
