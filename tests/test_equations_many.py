@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from crossval.core.equations import check_equations
-from crossval.core.equations.kinematics import MANY_FORMS
+from crossval.core.equations.many import MANY_FORMS
 from crossval.core.equations.probe import TwinProbe, distinct
 from crossval.core.harness import load
 from crossval.systems import get_system
@@ -29,12 +29,14 @@ class _Edited:
 
 
 def _one_state_forms(model):
-    return replace(model, rhs_many=None, mass_matrix_many=None,
-                   twins=tuple(replace(t, put_many=None) for t in model.twins))
+    return replace(model, rhs_many=None, mass_matrix_many=None, with_speeds_many=None,
+                   draw_many=None,
+                   twins=tuple(replace(t, put_many=None, jacobian_many=None, drift_many=None)
+                               for t in model.twins))
 
 
-def _records(system, states=120):
-    paths, params = load(get_system("shell_pendulum"))
+def _records(system, states=120, name="shell_pendulum"):
+    paths, params = load(get_system(name))
     report = check_equations(system, params, paths, states=states, along=5, jobs=1)
     return {(r.model, r.twin, r.equation): r for r in report.records}
 
@@ -56,7 +58,9 @@ def test_the_shells_many_state_forms_change_no_dynamics_record(shell):
             assert [(t.name, t.value) for t in r.terms] == [(t.name, t.value) for t in p.terms]
         elif r.equation == "state map":
             names = {t.name: t for t in r.terms}
-            assert names[MANY_FORMS["rhs"]].value == 0.0 and names[MANY_FORMS["put"]].value == 0.0
+            # numpy's elementary functions against the C library's: equal to rounding
+            assert names[MANY_FORMS["rhs"]].value <= 1e-14
+            assert names[MANY_FORMS["put"]].value <= 1e-14
             assert MANY_FORMS["put"] not in {t.name for t in p.terms}
             assert r.passed
 
@@ -86,21 +90,45 @@ def _planted_twin(field):
     return plant
 
 
-def _planted_mass(model):
-    def many(T, X, TAU, one=model.mass_matrix_many):
-        return one(T, X, TAU) * (1.0 + 1e-6)
-    return replace(model, mass_matrix_many=many)
+def _planted_mass(scale):
+    def plant(model):
+        def many(T, X, TAU, one=model.mass_matrix_many):
+            return one(T, X, TAU) * (1.0 + scale)
+        return replace(model, mass_matrix_many=many)
+    return plant
 
 
-@pytest.mark.parametrize("plant, form", [
-    (_planted_put, "put"), (_planted_rhs, "rhs"), (_planted_mass, "mass"),
-    (_planted_twin("jacobian_many"), "jacobian"), (_planted_twin("drift_many"), "drift")])
-def test_a_many_state_form_that_differs_fails_the_map_record_under_its_name(plant, form):
-    records = _records(_Edited(get_system("shell_pendulum"), plant), states=40)
-    r = records[("analytic_C", "mujoco_planar", "state map")]
+def _planted_rhs_at_rest(model):
+    """Wrong only where both speeds are zero: at the structured states, never at a sample."""
+    def rhs_many(T, X, TAU, many=model.rhs_many):
+        out = many(T, X, TAU)
+        out[np.all(X[:, 2:4] == 0.0, axis=1), 2] += 1e-3
+        return out
+    return replace(model, rhs_many=rhs_many)
+
+
+@pytest.mark.parametrize("name, plant, form, model", [
+    ("shell_pendulum", _planted_put, "put", "analytic_C"),
+    ("shell_pendulum", _planted_rhs, "rhs", "analytic_C"),
+    ("shell_pendulum", _planted_rhs_at_rest, "rhs", "analytic_C"),
+    ("shell_pendulum", _planted_mass(1e-6), "mass", "analytic_C"),
+    ("butterfly", _planted_mass(3e-8), "mass", "model1"),
+    ("sphericle", _planted_twin("jacobian_many"), "jacobian", "analytic:dynamic"),
+    ("sphericle", _planted_twin("drift_many"), "drift", "analytic:dynamic"),
+    ("butterfly", lambda m: replace(m, with_speeds_many=lambda X, U, one=m.with_speeds_many:
+                                    one(X, U) + 1e-9) if m.with_speeds_many else m,
+     "speeds", "model2")])
+def test_a_many_state_form_that_differs_fails_the_map_record_under_its_name(name, plant, form,
+                                                                           model):
+    """A many-state form off by a little, anywhere the evaluation uses it (here also where it is
+    wrong only at the structured states, or by 3e-8 of a butterfly's 1.6e-3 kg m^2), fails the
+    "state map" record under its own name."""
+    records = _records(_Edited(get_system(name), plant), states=40, name=name)
+    twin = next(k[1] for k in records if k[0] == model)
+    r = records[(model, twin, "state map")]
     flagged = {t.name: t for t in r.terms if t.flagged}
     assert MANY_FORMS[form] in flagged and not r.passed, r.text
-    assert flagged[MANY_FORMS[form]].relative > 1e-7
+    assert flagged[MANY_FORMS[form]].relative > 1e-9
 
 
 def test_a_put_many_of_the_wrong_shape_or_field_is_refused():
@@ -126,14 +154,39 @@ def test_distinct_rows_keep_their_first_order_and_tell_signed_zeros_apart():
     assert inverse.tolist() == [0, 1, 0, 1, 2, 2, 3, 4, 5, 5, 5, 5]
 
 
-def test_a_draw_many_that_differs_from_draw_is_refused():
+@pytest.mark.parametrize("fault, message", [("first", "draw_many does not give draw's states"),
+                                            ("short", "draw_many gave 9 states, not 10")])
+def test_a_draw_many_that_differs_from_draw_is_refused(fault, message):
     def plant(model):
         def many(rng, n, one=model.draw_many):
             out = one(rng, n)
+            if fault == "short":
+                return out[:-1]
             return [out[0]._replace(x=out[0].x + 1e-12)] + out[1:]
         return replace(model, draw_many=many)
-    with pytest.raises(ValueError, match="draw_many does not give draw's states"):
+    with pytest.raises(ValueError, match=message):
         _records(_Edited(get_system("shell_pendulum"), plant), states=10)
+
+
+def test_the_shells_draw_many_gives_draws_states_bit_for_bit():
+    system = get_system("shell_pendulum")
+    paths, params = load(system)
+    for model in system.equations(params, paths, {}).models[:6]:
+        many = model.draw_many(np.random.default_rng(11), 1000)
+        rng = np.random.default_rng(11)
+        for s in many:
+            d = model.draw(rng)
+            assert np.array_equal(s.x, d.x) and np.array_equal(s.tau, d.tau) and s.t == d.t
+
+
+def test_a_many_state_form_without_its_one_state_form_is_refused():
+    system = get_system("butterfly")
+    paths, params = load(system)
+    model = system.equations(params, paths, {}).models[2]
+    with pytest.raises(ValueError, match="with_speeds_many without with_speeds"):
+        replace(model, with_speeds=None)
+    with pytest.raises(ValueError, match="mass_matrix_many without mass_matrix"):
+        replace(model, mass_matrix=None)
 
 
 def test_the_reference_runs_go_beside_the_evaluation_only_where_the_models_do_not_read_them():

@@ -3,6 +3,7 @@ compiled function state by state, and a refusal where the code is not straight-l
 from __future__ import annotations
 
 import math
+from math import sin as _sine
 
 import numpy as np
 import pytest
@@ -50,7 +51,51 @@ def _straight(a, b):
     return (a * math.cos(b), 2.0)
 
 
-def test_code_that_calls_a_helper_is_refused():
-    assert function_rows(_uses_helper) is None
+def _min(a):
+    return (min(a, 1.0),)
+
+
+def _conditional(a):
+    return (a if a > 0 else -a,)
+
+
+def _nested(a):
+    return (sum(x for x in (a,)),)
+
+
+def _renamed(a):
+    return (_sine(a),)
+
+
+def test_code_that_is_not_straight_line_or_calls_a_helper_is_refused():
+    for fn in (_uses_helper, _min, _conditional, _nested):
+        assert function_rows(fn) is None, fn.__name__
     got = function_rows(_straight)(np.array([1.0, 2.0]), np.array([0.0, np.pi]))
     assert got.shape == (2, 2) and np.allclose(got, [[1.0, 2.0], [-2.0, 2.0]])
+    got = function_rows(_renamed)(np.array([0.0, np.pi / 2]))      # math.sin under another name
+    assert np.allclose(got[:, 0], [0.0, 1.0])
+
+
+def test_the_python_text_of_a_compiled_rhs_is_numbas(params):
+    """The equation check runs the generated text as Python (no numba): it agrees with numba's
+    compilation of the same text, for the shell's six formulations and the Sphericle's models."""
+    from analytic.shell_pendulum.compiled import python_rhs
+    from analytic.sphericle.compiled import dynamic_rhs
+    from analytic.sphericle.compiled import parameter_vector as sphericle_p
+    from crossval.core.harness import load
+    from crossval.systems import get_system
+    rng = np.random.default_rng(9)
+    cases = [(compiled_rhs(n), python_rhs(n), parameter_vector(numeric_model(n, params, False)), 4,
+              1) for n in sorted(FORMULATIONS)]
+    sp = sphericle_p(load(get_system("sphericle"))[1])
+    cases += [(dynamic_rhs(pn), dynamic_rhs(pn, python=True), sp, 14, 2) for pn in (False, True)]
+    for compiled, python, p, nx, nu in cases:
+        X = rng.uniform(-3, 3, (50, nx))
+        U = rng.uniform(-2, 2, (50, nu))
+        rows = rhs_rows(python)(np.zeros(50), X, U, p)
+        for k in range(50):
+            a, b = np.empty(nx), np.empty(nx)
+            compiled(0.0, X[k].copy(), U[k].copy(), p, a)
+            python(0.0, X[k].copy(), U[k].copy(), p, b)
+            np.testing.assert_allclose(b, a, rtol=1e-13, atol=1e-13 * np.abs(a).max())
+            np.testing.assert_allclose(rows[k], a, rtol=1e-13, atol=1e-13 * np.abs(a).max())

@@ -6,12 +6,14 @@ arithmetic and ``math`` functions of their arguments.  Run with numpy arrays in 
 scalars and numpy's functions in place of ``math``'s, the same code evaluates every state at
 once.  Each element gets the same operations in the same order; the elementary functions
 (sin, cos...) are numpy's instead of the C library's, which may differ in the last bit.  A
-function whose code uses any other global (a helper, a loop over a matrix) is refused (None),
-and its caller evaluates it state by state.
+function whose code is not straight-line (a jump, a loop, a conditional expression, nested
+code) or uses any other global or builtin (a helper, ``min``) is refused (None), and its
+caller evaluates it state by state.
 """
 from __future__ import annotations
 
-import builtins
+import dis
+import math
 import types
 from typing import Callable
 
@@ -35,20 +37,43 @@ class _ArrayMath:
             raise AttributeError(f"math.{name} has no elementwise counterpart here") from None
 
 
+#: the builtins straight-line generated code may call (elementwise on arrays)
+_BUILTINS = {"abs": abs}
+
+
+def _straight_line(code: types.CodeType) -> bool:
+    """No jump, loop or nested code: every statement runs once, in order, for any values."""
+    if any(isinstance(c, types.CodeType) for c in code.co_consts):
+        return False
+    return not any("JUMP" in i.opname or i.opname in ("FOR_ITER", "SEND")
+                   for i in dis.get_instructions(code))
+
+
 def _rebound(fn) -> types.FunctionType | None:
-    """``fn``'s code with ``math`` (and names imported from it) bound to numpy's; None when the
-    code uses another global."""
+    """``fn``'s code with ``math`` and the functions imported from it (under any name) bound to
+    numpy's; None when the code is not straight-line or uses any other global or builtin."""
     py = getattr(fn, "py_func", fn)          # a numba dispatcher's Python function
-    if not isinstance(py, types.FunctionType) or py.__closure__:
+    if not isinstance(py, types.FunctionType) or py.__closure__ or not _straight_line(py.__code__):
         return None
-    scope = {"__builtins__": builtins, "math": _ArrayMath()}
-    for name in py.__code__.co_names:
-        if name in py.__globals__ and name != "math":
-            value = py.__globals__[name]
-            if name not in _NUMPY or value is not getattr(__import__("math"), name, None):
+    scope = {"__builtins__": dict(_BUILTINS), "math": _ArrayMath()}
+    by_identity = {id(getattr(math, k)): k for k in _NUMPY if hasattr(math, k)}
+    for name in _global_names(py.__code__):
+        if name == "math":
+            if py.__globals__.get("math") is not math:
                 return None
-            scope[name] = _NUMPY[name]
+        elif name in py.__globals__:
+            key = by_identity.get(id(py.__globals__[name]))
+            if key is None or getattr(math, key) is not py.__globals__[name]:
+                return None
+            scope[name] = _NUMPY[key]
+        elif name not in _BUILTINS:
+            return None
     return types.FunctionType(py.__code__, scope, py.__name__, py.__defaults__)
+
+
+def _global_names(code: types.CodeType) -> set[str]:
+    """The names the code loads as globals (or builtins)."""
+    return {i.argval for i in dis.get_instructions(code) if i.opname == "LOAD_GLOBAL"}
 
 
 def rhs_rows(rhs) -> Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None:
@@ -96,12 +121,3 @@ def as_rows(fn) -> Callable[..., np.ndarray]:
         return np.array([fn(*(c[k] for c in cols)) for k in range(n)], float).reshape(n, -1)
     return by_state
 
-
-def rhs_by_state(rhs, T, X, U, p) -> np.ndarray:
-    """``dX/dt`` (N, n_x) of any ``rhs(t, x, u, p, out)`` (a compiled one), called row by row."""
-    X = np.ascontiguousarray(X, float)
-    U = np.ascontiguousarray(U, float)
-    out = np.empty_like(X)
-    for k in range(len(X)):
-        rhs(float(T[k]), X[k], U[k], p, out[k])
-    return out

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import SimulationError
 from .attribution import Attributor, expected_match
+from . import many
 from .kinematics import KinematicProbe, KinematicState, kinematic_records
 from .mapped import Shared
 from .probe import TwinProbe
@@ -91,8 +92,14 @@ def evaluate_pair(model: EquationModel, twin, samples: list[Sample], offset: int
         s, h = samples[n], float(parts.steps[n])
         candidates.append((h,) if h else flow_steps(
             float(np.max(np.abs(model.rhs(s.t, s.x, s.tau)), initial=0.0))))
-    maps = dict(zip(checked, kin.state_maps([samples[n] for n in checked], candidates)))
-    kstates = [KinematicState(c, *maps.get(n, ({}, 1.0, 0.0))) for n, c in enumerate(constraints)]
+    chosen = [samples[n] for n in checked]
+    found = kin.state_maps(chosen, candidates)
+    forms = many.at_samples(probe, Splitter(model, probe).structured(chosen),
+                            np.array([f[3] for f in found], float),
+                            4 + len(model.inputs)) if chosen else []
+    maps = {n: (f[0], f[1], f[2], m) for n, f, m in zip(checked, found, forms)}
+    kstates = [KinematicState(c, *maps.get(n, ({}, 1.0, 0.0, {})))
+               for n, c in enumerate(constraints)]
     return Evaluated(parts, kstates, time.perf_counter() - start)
 
 
@@ -278,17 +285,19 @@ def _draws(model: EquationModel, seed: int, states: int) -> list[Sample]:
     if model.draw_many is None:
         return [model.draw(rng) for _ in range(states)]
     out = list(model.draw_many(rng, states))
+    if len(out) != states:
+        raise ValueError(f"{model.label}: draw_many gave {len(out)} states, not {states}")
     one = np.random.default_rng(seed)
     for s in out[:DRAW_CHECK]:
         d = model.draw(one)
-        if not (len(out) == states and s.t == d.t and np.array_equal(s.x, d.x)
-                and np.array_equal(s.tau, d.tau)):
+        if not (s.t == d.t and np.array_equal(s.x, d.x) and np.array_equal(s.tau, d.tau)):
             raise ValueError(f"{model.label}: draw_many does not give draw's states (first "
                              f"{DRAW_CHECK} compared, bit for bit)")
     return out
 
 
-#: how many of ``draw_many``'s states are compared with ``draw``'s
+#: how many of ``draw_many``'s states are compared with ``draw``'s in every check (all of them
+#: would cost what ``draw_many`` saves; the bundled ones are compared over 1,000 in the tests)
 DRAW_CHECK = 5
 
 

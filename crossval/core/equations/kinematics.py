@@ -29,13 +29,13 @@ convention flipped, or a closed form that is not the map's derivative fails here
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
-from . import stencil
-from .mapped import Mapped, fields_of, from_put, lookup
+from . import many, stencil
+from .mapped import Mapped, fields_of, lookup
 from .probe import TwinProbe
 from .spec import Sample
 
@@ -47,12 +47,14 @@ _EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
 
 @dataclass(slots=True)
 class KinematicState:
-    """One state's constraint velocities and map residuals, by name (m/s or rad/s)."""
+    """One state's constraint velocities and map residuals, by name (m/s or rad/s), and its
+    many-state forms' differences from the one-state forms (relative, :mod:`.many`)."""
 
     constraints: dict[str, tuple[float, float]]
     map_residuals: dict[str, float]
     map_scale: float
     map_bound: float
+    many_forms: dict[str, float] = field(default_factory=dict)
 
 
 def _name(m: mujoco.MjModel, obj, i: int, fallback: str) -> str:
@@ -163,10 +165,9 @@ class KinematicProbe:
         return v, w
 
     def state_maps(self, samples: list[Sample], candidates: list
-                   ) -> list[tuple[dict[str, float], float, float]]:
-        """Per sample, ``({check: residual}, scale, bound)`` of the map's self-consistency
-        (``candidates[r]``: the flow step candidates of sample ``r``), and of the model's and
-        the map's many-state forms with their one-state forms where they have them."""
+                   ) -> list[tuple[dict[str, float], float, float, float]]:
+        """Per sample, ``({check: residual}, scale, bound, step)`` of the map's self-consistency
+        (``candidates[r]``: the flow step candidates of sample ``r``; ``step`` the one used)."""
         probe, model = self.probe, self.probe.model
         R, nv = len(samples), probe.m.nv
         if R == 0:
@@ -194,63 +195,13 @@ class KinematicProbe:
             time_scale = 1.0 / (1.0 + np.max(np.abs(XDOT), axis=1, initial=0.0))
             out[DRIFT_CHECK] = _largest(closed - fd) * time_scale
             bound = np.maximum(bound, np.max(fd_bound, axis=1, initial=0.0) * time_scale)
-        for name, relative in self._many_forms(T, X, TAU, XDOT).items():
-            out[name] = relative * scale         # the record divides by the scale again
-        return [({k: float(v[r]) for k, v in out.items()}, float(scale[r]), float(bound[r]))
-                for r in range(R)]
-
-    def _many_forms(self, T, X, TAU, XDOT) -> dict[str, np.ndarray]:
-        """Each many-state form against its one-state form, per row, relative to the largest
-        value compared: ``rhs_many``, ``mass_matrix_many``, ``with_speeds_many``,
-        ``jacobian_many``, ``drift_many``, ``put_many``."""
-        probe, model = self.probe, self.probe.model
-        out = {}
-        rows = list(zip(T, X, TAU))
-        if model.rhs_many is not None:
-            one = np.array([np.asarray(model.rhs(t, x, tau), float) for t, x, tau in rows])
-            out[MANY_FORMS["rhs"]] = _relative(XDOT, one.reshape(XDOT.shape))
-        if model.mass_matrix_many is not None and model.mass_matrix is not None:
-            many = model.mass_rows(T, X, TAU)
-            one = np.array([np.asarray(model.mass_matrix(t, x, tau), float) for t, x, tau in rows])
-            out[MANY_FORMS["mass"]] = _relative(many.reshape(len(T), -1),
-                                                one.reshape(len(T), -1))
-        if model.with_speeds_many is not None and model.with_speeds is not None:
-            U = X[:, list(model.speed_index)][::-1].copy()      # other speeds than the rows'
-            one = np.array([model.set_speeds(x, u) for x, u in zip(X, U)], float)
-            out[MANY_FORMS["speeds"]] = _relative(model.set_speeds_many(X, U), one)
-        twin = probe.twin
-        if twin.jacobian_many is not None:
-            one = np.array([np.asarray(twin.jacobian(t, x, tau), float) for t, x, tau in rows])
-            out[MANY_FORMS["jacobian"]] = _relative(
-                probe.jacobians(T, X, TAU).reshape(len(T), -1), one.reshape(len(T), -1))
-        if twin.drift_many is not None:
-            one = np.array([np.asarray(twin.drift(t, x, tau, xdot), float)
-                            for (t, x, tau), xdot in zip(rows, XDOT)])
-            out[MANY_FORMS["drift"]] = _relative(probe.drifts(T, X, TAU, XDOT, None)[0],
-                                                 one.reshape(len(T), -1))
-        if probe.twin.put_many is not None:
-            many = probe.mapped(T, X, TAU)
-            one = from_put(probe._inputs, probe.twin.put, probe.m, T, X, TAU)
-            out[MANY_FORMS["put"]] = _relative(many.rows(), one.rows())
-        return out
+        return [({k: float(v[r]) for k, v in out.items()}, float(scale[r]), float(bound[r]),
+                 float(step[r])) for r in range(R)]
 
 
 def _largest(v: np.ndarray) -> np.ndarray:
     """The largest magnitude of each row."""
     return np.max(np.abs(v), axis=1, initial=0.0)
-
-
-def _relative(many: np.ndarray, one: np.ndarray) -> np.ndarray:
-    """Per row, ``max |many - one| / max(1, max |one|)``."""
-    return _largest(many - one) / np.maximum(1.0, _largest(one))
-
-
-#: the map checks of the many-state forms, where a model or a twin has them (a speed-up that
-#: must give what the one-state forms give: compared relative to the largest value, at least 1)
-MANY_FORMS = {"rhs": "rhs_many matches rhs", "mass": "mass_matrix_many matches mass_matrix",
-              "put": "put_many matches put", "jacobian": "jacobian_many matches jacobian",
-              "drift": "drift_many matches drift",
-              "speeds": "with_speeds_many matches with_speeds"}
 
 
 #: the name of the map check of a closed-form velocity-product term (where a system gives one)
@@ -279,16 +230,16 @@ def kinematic_records(system: str, model, twin, states: list[KinematicState], wa
     names = sorted({k for s in states for k in s.constraints})
     terms = []
     for name in names:
-        pairs = [s.constraints[name] for s in states if name in s.constraints]
-        v = max(max(0.0, vel - allow) for vel, allow in pairs)
-        raw, allow = max(p[0] for p in pairs), max(p[1] for p in pairs)
+        pairs = np.array([s.constraints[name] for s in states if name in s.constraints], float)
+        v = float(np.max(np.maximum(0.0, pairs[:, 0] - pairs[:, 1])))     # NaN stays NaN
+        raw, allow = float(np.max(pairs[:, 0])), float(np.max(pairs[:, 1]))
         depth = (f"; {raw:.3g} before the contact depth's allowance (up to {allow:.3g})"
                  if allow > 0.0 else "")
-        flagged = v > tol.limit
+        flagged = not v <= tol.limit
         text = (f"the model's velocities violate MuJoCo's {name}: up to {v:.3g} m/s (rad/s for "
                 f"a rotation row){depth}" if flagged else f"{name} holds ({v:.1e} m/s or rad/s{depth})")
         terms.append(EquationTerm("kinematics", name, v, v, None, flagged, text))
-    worst = max((t.value for t in terms), default=0.0)
+    worst = float(np.max([t.value for t in terms], initial=0.0))
     flagged = [t.text for t in terms if t.flagged]
     text = "; ".join(flagged) if flagged else (
         f"every constraint holds at the model's velocities (largest {worst:.1e} m/s or rad/s)"
@@ -301,19 +252,22 @@ def kinematic_records(system: str, model, twin, states: list[KinematicState], wa
     mterms = []
     mapped = [s for s in states if s.map_residuals]
     for name in mapped[0].map_residuals:
-        rel = max(s.map_residuals[name] / s.map_scale for s in mapped)
-        v = max(s.map_residuals[name] for s in mapped)
-        flagged = rel > limit
+        rel = float(np.max([s.map_residuals[name] / s.map_scale for s in mapped]))
+        v = float(np.max([s.map_residuals[name] for s in mapped]))
+        flagged = not rel <= limit
         text = (f"the state map fails: {name} is off by up to {v:.3g} m/s or rad/s" if flagged
                 else f"{name} ({rel:.1e} of the speeds)")
         mterms.append(EquationTerm("kinematics", name, v, rel, None, flagged, text))
-    rel = max(t.relative for t in mterms)
-    bound = max(s.map_bound / s.map_scale for s in mapped)
+    value = float(np.max([t.value for t in mterms]))
+    mterms += many.terms([s for s in states if s.many_forms])
+    rel = float(np.max([t.relative for t in mterms]))
+    bound = float(np.max([s.map_bound / s.map_scale for s in mapped]))
     text = "; ".join(t.text for t in mterms if t.flagged) or (
         f"the state map is consistent ({rel:.1e} of the speeds)")
     mapping = EquationRecord(system, model.label, twin.twin, "state map", "kinematics",
-                             "m/s or rad/s", max(t.value for t in mterms), 1.0, rel, rel, limit,
-                             "largest map residual relative to the speeds", bound,
+                             "m/s or rad/s", value, 1.0, rel, rel, limit,
+                             "largest map residual relative to the speeds (and of a many-state "
+                             "form to its one-state form)", bound,
                              rel <= limit and bound <= limit / 10.0, False, text, tuple(mterms),
                              reason, wall_s)
     return [constraints, mapping]

@@ -131,7 +131,8 @@ def lookup(shared: Shared | None, kind: str, rows: np.ndarray, compute, empty: t
         if n == 0 or known.shape[1] != rows.shape[1]:
             continue
         open_rows = np.flatnonzero(todo[:n])
-        hit = open_rows[np.all(known[open_rows] == rows[open_rows], axis=1)]
+        same = _bits(known[open_rows]) == _bits(rows[open_rows])     # bit for bit: -0.0 is not 0.0
+        hit = open_rows[np.all(same, axis=1)]
         for o, r in zip(out, results):
             o[hit] = r[hit]
         todo[hit] = False
@@ -144,6 +145,12 @@ def lookup(shared: Shared | None, kind: str, rows: np.ndarray, compute, empty: t
     if shared is not None:
         shared.blocks.setdefault(kind, []).append((rows, out))
     return out
+
+
+def _bits(a: np.ndarray) -> np.ndarray:
+    """The bytes of each row of ``a`` (2-D), for comparisons bit for bit."""
+    a = np.ascontiguousarray(a)
+    return a.view(np.uint8).reshape(len(a), -1)
 
 
 class Terms:
@@ -176,10 +183,13 @@ class Terms:
         position = np.column_stack([mapped.time[index]] + [
             np.asarray(mapped.fields[k][index], float) for k in ("qpos", "mocap_pos", "mocap_quat")
             if k in mapped.fields])
-        moved = np.r_[True, np.any(position[1:] != position[:-1], axis=1)]
-        # the fields that differ among the rows are written at each; the others once
+        bits = _bits(position)
+        moved = np.r_[True, np.any(bits[1:] != bits[:-1], axis=1)]
+        # the fields that differ among the rows (bit for bit) are written at each, the others
+        # once; so are those MuJoCo's stages or callbacks may change (user and plugin state)
         varying = [k for k, v in mapped.fields.items()
-                   if len(index) and np.any(v[index] != v[index[0]])]
+                   if k in ("userdata", "plugin_state")
+                   or (len(index) and np.any(_bits(v[index]) != _bits(v[index[:1]])))]
         if len(index):
             mapped.write(index[0], views, d)
         pairs = [(views[k], mapped.fields[k]) for k in varying]

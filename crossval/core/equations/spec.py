@@ -244,6 +244,10 @@ class EquationModel:
                              f"{len(self.speed_index)} indices")
         if not self.twins:
             raise ValueError(f"{self.label}: no twin to check the equations against")
+        for many, one in (("with_speeds_many", "with_speeds"), ("mass_matrix_many", "mass_matrix")):
+            if getattr(self, many) is not None and getattr(self, one) is None:
+                raise ValueError(f"{self.label}: {many} without {one} (the one-state form it "
+                                 "is checked against)")
 
     def set_speeds(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """The state ``x`` with its independent speeds set to ``u``."""
@@ -258,7 +262,7 @@ class EquationModel:
 
     def set_speeds_many(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """:meth:`set_speeds` row by row: (N, n_x) and (N, n_speeds) -> (N, n_x)."""
-        if self.with_speeds_many is not None and self.with_speeds is not None:
+        if self.with_speeds_many is not None:
             return _rows(self.with_speeds_many(X, U), np.shape(X),
                          f"{self.label}: with_speeds_many")
         if self.with_speeds is not None:

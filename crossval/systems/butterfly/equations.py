@@ -25,7 +25,7 @@ from functools import partial
 import numpy as np
 
 from analytic.butterfly import excess, generated, reduced
-from analytic.held.rows import as_rows, rhs_by_state
+from analytic.held.rows import as_rows
 from crossval.core.equations import (EquationModel, EquationSpec, ExpectedDefect, ExpectedTerm,
                                      Sample, TwinMap, evenly)
 from crossval.core.mjcf import load_model
@@ -311,10 +311,6 @@ def _reduced_mass_many(mh_rows, pv, T, X, TAU):
     return np.stack([m[:, 0], m[:, 1], m[:, 1], m[:, 2]], axis=1).reshape(-1, 2, 2)
 
 
-def _rhs_many(rhs, p, T, X, TAU):
-    return rhs_by_state(rhs, T, X, TAU, p)
-
-
 def _twin(path, m, offset: float) -> TwinMap:
     return TwinMap("mujoco", path, m.put, jacobian=m.jacobian, drift=m.drift,
                    kinematic_tolerance=KINEMATIC, contact_distance=CONTACT_DISTANCE,
@@ -346,8 +342,7 @@ def spec(params, paths, references) -> EquationSpec:
             (_twin(path, _Reduced(layout, params, variant), offset),), _reduced_draw,
             partial(_along, np.asarray), mass_matrix=partial(_reduced_mass, m, pv),
             expected=expected, description=f"model 1, {variant} rolling rule",
-            equation_notes=notes, rhs_many=partial(_rhs_many, rhs, p),
-            mass_matrix_many=partial(_reduced_mass_many, as_rows(m), pv)))
+            equation_notes=notes, mass_matrix_many=partial(_reduced_mass_many, as_rows(m), pv)))
     ex = _Excess(layout, params)
     rhs, p = excess.compiled_rhs(), excess.parameter_vector(params, BAUMGARTE)
     models.append(EquationModel(
@@ -356,6 +351,6 @@ def spec(params, paths, references) -> EquationSpec:
         partial(_along, lambda s: excess.consistent_state(params, *s)),
         mass_matrix=partial(_excess_mass, ex, params), with_speeds=partial(_excess_rates, params),
         description="model 2, excess coordinates with multipliers", equation_notes=notes,
-        rhs_many=partial(_rhs_many, rhs, p), with_speeds_many=ex.with_speeds_many,
+        with_speeds_many=ex.with_speeds_many,
         mass_matrix_many=partial(_excess_mass_many, ex, params)))
     return EquationSpec(tuple(models), BOX)

@@ -134,9 +134,7 @@ def _twin_maps(form, paths) -> tuple[TwinMap, ...]:
         out.append(TwinMap(f"mujoco_{sim.layout.kind}", path, partial(_put, sim, S_rows),
                            put_many=partial(_put_many, sim, S_rows),
                            jacobian=lambda t, x, tau, J=J: J,
-                           drift=lambda t, x, tau, xdot, z=zero: z,
-                           jacobian_many=lambda T, X, TAU, J=J: np.broadcast_to(J, (len(T),) + J.shape),
-                           drift_many=lambda T, X, TAU, XDOT, z=zero: np.zeros((len(T), len(z)))))
+                           drift=lambda t, x, tau, xdot, z=zero: z))
     return tuple(out)
 
 
