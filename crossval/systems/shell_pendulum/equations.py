@@ -80,8 +80,10 @@ def _along(conv: np.ndarray, ref, n: int) -> list[Sample]:
 
 
 def _rhs(rhs, p, t, x, tau):
+    """The generated right-hand side (its Python text) at one state, on plain floats."""
     out = np.empty(4)
-    rhs(float(t), np.ascontiguousarray(x, float), np.ascontiguousarray(tau, float), p, out)
+    rhs(float(t), np.asarray(x, float).tolist(), np.asarray(tau, float).tolist(),
+        np.asarray(p, float).tolist(), out)
     return out
 
 

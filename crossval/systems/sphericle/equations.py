@@ -122,8 +122,10 @@ def _put_many(rho, acts, model, T, X, TAU) -> dict:
 
 
 def _rhs(rhs, p, t, x, tau):
+    """The generated right-hand side (its Python text) at one state, on plain floats."""
     out = np.empty(14)
-    rhs(float(t), np.ascontiguousarray(x, float), np.ascontiguousarray(tau, float), p, out)
+    rhs(float(t), np.asarray(x, float).tolist(), np.asarray(tau, float).tolist(),
+        np.asarray(p, float).tolist(), out)
     return out
 
 
