@@ -29,7 +29,7 @@ convention flipped, or a closed form that is not the map's derivative fails here
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -45,16 +45,16 @@ _CONTACT_TYPES = {int(mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC),
 _EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
 
 
-@dataclass(slots=True)
-class KinematicState:
+class KinematicState(NamedTuple):
     """One state's constraint velocities and map residuals, by name (m/s or rad/s), and its
-    many-state forms' differences from the one-state forms (relative, :mod:`.many`)."""
+    many-state forms' differences from the one-state forms (relative, :mod:`.many`); a tuple:
+    one is made per state."""
 
     constraints: dict[str, tuple[float, float]]
     map_residuals: dict[str, float]
     map_scale: float
     map_bound: float
-    many_forms: dict[str, float] = field(default_factory=dict)
+    many_forms: dict[str, float]
 
 
 def _name(m: mujoco.MjModel, obj, i: int, fallback: str) -> str:
