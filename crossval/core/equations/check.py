@@ -9,6 +9,10 @@ records each equation's residual and terms (:mod:`.attribution`) and the kinemat
 The states are evaluated on the processes in runs of consecutive samples (:func:`chunks`),
 each run of one family's pairs against one twin sharing MuJoCo's evaluations; each pair is
 then judged once from all its runs, so the records do not depend on the number of processes.
+Where the system's models do not read the reference runs (``equations_use_references`` is
+False), those runs are a job of the same pool, beside the random states' runs, and the states
+along them are evaluated by one more run per family and twin once they are done (the same
+samples at the same places in each model's list as when run first: the same records).
 """
 from __future__ import annotations
 
