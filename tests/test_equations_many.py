@@ -83,10 +83,16 @@ def _planted_rhs(model):
 
 
 def _planted_twin(field):
+    """The twin's many-state form ``field`` (made from the one-state form row by row where the
+    twin has none) off by 1e-6."""
     def plant(model):
-        def many(*args, one=getattr(model.twins[0], field)):
-            return np.asarray(one(*args)) + 1e-6
-        return replace(model, twins=(replace(model.twins[0], **{field: many}),) + model.twins[1:])
+        twin = model.twins[0]
+        one = getattr(twin, field.replace("_many", ""))
+        base = getattr(twin, field) or (lambda *rows: np.array([one(*r) for r in zip(*rows)]))
+
+        def many(*args):
+            return np.asarray(base(*args)) + 1e-6
+        return replace(model, twins=(replace(twin, **{field: many}),) + model.twins[1:])
     return plant
 
 

@@ -2,7 +2,7 @@
 
 A state map writes a few ``MjData`` fields (``qpos``, ``qvel``, ``ctrl``...).  The check keeps
 what it wrote at many states as one row per state (:class:`Mapped`): the time and the fields of
-:data:`.probe.Inputs.NAMES`, flattened.  The rows come from the twin's ``put_many`` where it has
+:data:`NAMES`, flattened.  The rows come from the twin's ``put_many`` where it has
 one, else from ``put`` state by state.  MuJoCo's inertia and forces are then computed once per
 distinct row (:class:`Terms`): states that differ only in speeds and inputs reuse the position
 stages, and the models of one family that map to the same MuJoCo state, bit for bit, reuse

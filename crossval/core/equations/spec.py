@@ -93,9 +93,10 @@ class TwinMap:
         ``put_many(model, t, X, tau) -> {field: array}``: the same map at many states at once
         (``t`` (N,), ``X`` (N, n_x), ``tau`` (N, n_inputs)), as arrays of the ``MjData`` fields
         it writes, each (N, size of the field): ``qpos``, ``qvel``, ``ctrl``... (the fields of
-        :data:`.probe.Inputs.NAMES`, and ``time``); a field not given keeps its value after
-        ``mj_resetData``. A speed-up only: by default ``put`` is called state by state, and
-        the check compares the two at every 20th state (the "state map" record).
+        :data:`.mapped.NAMES`, and ``time``); a field not given keeps its value after
+        ``mj_resetData``. A speed-up only: by default ``put`` is called state by state; the
+        check compares the two at every 20th sample, at each state it derives from it (the
+        "state map" record, :mod:`.many`).
     jacobian_many, drift_many : callable, optional
         ``jacobian`` and ``drift`` at many states at once: ``jacobian_many(t, X, tau)`` (N,
         nv, n_speeds), ``drift_many(t, X, tau, Xdot)`` (N, nv); speed-ups compared with the
@@ -206,7 +207,7 @@ class EquationModel:
     rhs_many : callable, optional
         ``rhs_many(t, X, tau) -> dX/dt`` (N, n_x): ``rhs`` at many states at once (``t`` (N,),
         ``X`` (N, n_x), ``tau`` (N, n_inputs)). A speed-up only: by default ``rhs`` is called
-        state by state, and the check compares the two at every 20th state.
+        state by state; the check compares the two like ``TwinMap.put_many``.
     mass_matrix_many : callable, optional
         ``mass_matrix_many(t, X, tau) -> M`` (N, n_speeds, n_speeds): ``mass_matrix`` at many
         states at once; a speed-up only, compared with ``mass_matrix`` like ``rhs_many``.
@@ -244,7 +245,8 @@ class EquationModel:
                              f"{len(self.speed_index)} indices")
         if not self.twins:
             raise ValueError(f"{self.label}: no twin to check the equations against")
-        for many, one in (("with_speeds_many", "with_speeds"), ("mass_matrix_many", "mass_matrix")):
+        for many, one in (("with_speeds_many", "with_speeds"),
+                          ("mass_matrix_many", "mass_matrix")):
             if getattr(self, many) is not None and getattr(self, one) is None:
                 raise ValueError(f"{self.label}: {many} without {one} (the one-state form it "
                                  "is checked against)")

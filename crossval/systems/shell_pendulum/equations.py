@@ -2,9 +2,10 @@
 
 Every formulation A-F (state ``[q1, q2, q1', q2']`` in its own coordinates, generated
 right-hand side and mass matrix) and its excess-reaction-torque variant, against both twins.
-The right-hand side is the text numba compiles for the runs (:mod:`analytic.shell_pendulum.
-compiled`), run here as Python, state by state and on arrays of states at once
-(:mod:`analytic.held.rows`): the check needs no numba.  The state map is the twins' own (:meth:`.twin.ShellPendulumSim.write_state`) after
+The right-hand side is the text numba compiles for the runs
+(:mod:`analytic.shell_pendulum.compiled`), run here as Python, state by state and on arrays
+of states at once (:mod:`analytic.held.rows`): the check needs no numba.  The state map is
+the twins' own (:meth:`.twin.ShellPendulumSim.write_state`) after
 ``[theta_b, theta_p] = S q``; it is linear in the rates with constant coefficients, so its
 Jacobian is exact (the map at unit rates) and ``d qvel/dt`` at held rates is zero.
 
@@ -157,7 +158,7 @@ def _model(params, paths, name: str, excess: bool, maps) -> EquationModel:
         numeric.label, SPEEDS, ("rad/s", "rad/s"), (2, 3), (INPUT,),
         partial(_rhs, python_rhs(name), p), maps,
         partial(_draw, np.round(form.S_inv)), partial(_along, conv),
-        rhs_many=partial(_rhs_many, rhs_rows(python_rhs(name)), p),
+        rhs_many=(partial(_rhs_many, rows, p) if (rows := rhs_rows(python_rhs(name))) else None),
         draw_many=partial(_draw_many, np.round(form.S_inv)),
         mass_matrix=partial(_mass, name, params.as_tuple()),
         mass_matrix_many=partial(_mass_many, name, params.as_tuple()),

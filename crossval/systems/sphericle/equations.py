@@ -134,6 +134,12 @@ def _rhs_many(rows, p, T, X, TAU):
     return rows(T, X, TAU, p)
 
 
+def _many(rhs, p):
+    """The many-state form of a generated right-hand side, where its code runs on arrays."""
+    rows = rhs_rows(rhs)
+    return partial(_rhs_many, rows, p) if rows is not None else None
+
+
 def _mass(P, t, x, tau):
     return mass_matrix(_rotation(x[6:10]), P)
 
@@ -172,15 +178,14 @@ def spec(params, paths, references) -> EquationSpec:
     twin = TwinMap("mujoco", path, partial(_put, rho, acts), jacobian=partial(_jacobian, rho),
                    drift=lambda t, x, tau, xdot: np.zeros(9), devices=(DEVICE,),
                    put_many=partial(_put_many, rho, acts),
-                   jacobian_many=partial(_jacobians, rho),
-                   drift_many=lambda T, X, TAU, XDOT: np.zeros((len(T), 9)))
+                   jacobian_many=partial(_jacobians, rho))
     P = param_tuple(params)
     P0 = tuple(0.0 if n in ("I_ux", "I_uy") else v for n, v in zip(PARAM_NAMES, P))
     fbar = params.input_matrix
     pv = parameter_vector(params)
     rhs = {printed: dynamic_rhs(printed, python=True) for printed in (False, True)}
     correct = partial(_rhs, rhs[False], pv)
-    correct_many = partial(_rhs_many, rhs_rows(rhs[False]), pv)
+    correct_many = _many(rhs[False], pv)
     # where the deliberately wrong models differ, at a generic state (seeded)
     probe = np.random.default_rng(7)
     R, nu = quat_to_mat(_quat(probe)), probe.uniform(-1, 1, 4)
@@ -198,7 +203,7 @@ def spec(params, paths, references) -> EquationSpec:
     models = (
         make(ANALYTIC, correct, correct_many,
              description="route A (Kane's equations in the quasi-velocities)"),
-        make(PRINTED_N, partial(_rhs, rhs[True], pv), partial(_rhs_many, rhs_rows(rhs[True]), pv),
+        make(PRINTED_N, partial(_rhs, rhs[True], pv), _many(rhs[True], pv),
              ExpectedDefect(tuple(ExpectedTerm(SPEEDS[i], "velocity",
                                                "even in the speeds (Coriolis, centrifugal)")
                                   for i in n_rows),
@@ -206,7 +211,8 @@ def spec(params, paths, references) -> EquationSpec:
                             "n1 (an erratum of the paper's N)"),
              "route A with the print's N (no nu_j^2 terms)"),
         make(PRINTED_INERTIA, partial(_printed_inertia_rhs, correct, P, P0, fbar),
-             partial(_printed_inertia_rhs_many, correct_many, P, P0, fbar),
+             partial(_printed_inertia_rhs_many, correct_many, P, P0, fbar)
+             if correct_many else None,
              ExpectedDefect(tuple(ExpectedTerm(SPEEDS[i], "inertia", "*") for i in m_rows),
                             "the print's M-bar leaves out the cart's I_ux and I_uy (the "
                             "errata table's I_ux = I_uy = 0)"),
