@@ -55,9 +55,6 @@ class Mapped:
     time: np.ndarray
     fields: dict[str, np.ndarray]
 
-    def __len__(self) -> int:
-        return len(self.time)
-
     def rows(self) -> np.ndarray:
         """Every state as one row of floats (K, W): equal rows are the same MuJoCo state."""
         return np.column_stack([self.time] + [np.asarray(v, float) for v in self.fields.values()])

@@ -30,7 +30,7 @@ import numpy as np
 from ..mjcf import load_model
 from . import stencil
 from .mapped import Inputs, Mapped, Shared, Terms, from_many, from_put
-from .spec import EquationModel, TwinMap
+from .spec import EquationModel, TwinMap, shaped
 
 
 @dataclass
@@ -151,10 +151,6 @@ class TwinProbe:
         self.d.time = t
         self.twin.put(self.m, self.d, t, x, tau)
 
-    def qvel(self, t, x, tau) -> np.ndarray:
-        self.put(t, x, tau)
-        return self.d.qvel.copy()
-
     def jacobian(self, t, x, tau) -> np.ndarray:
         """``J = d qvel / d u`` (nv, n_speeds) at one state (:meth:`jacobians`)."""
         return self.jacobians(np.array([t], float), np.asarray(x, float)[None],
@@ -178,7 +174,7 @@ class TwinProbe:
         model, K, nv = self.model, len(T), self.m.nv
         n = len(self._speeds)
         if self.twin.jacobian_many is not None:
-            return _shaped(self.twin.jacobian_many(T, X, TAU), (K, nv, n),
+            return shaped(self.twin.jacobian_many(T, X, TAU), (K, nv, n),
                            f"{self.twin.path}: jacobian_many")
         if self.twin.jacobian is not None:
             out = np.empty((K, nv, n))
@@ -239,7 +235,7 @@ class TwinProbe:
         of the map with the best of row ``k``'s ``candidates[k]`` steps."""
         K, nv = len(T), self.m.nv
         if self.twin.drift_many is not None:
-            a0 = _shaped(self.twin.drift_many(T, X, TAU, XDOT), (K, nv),
+            a0 = shaped(self.twin.drift_many(T, X, TAU, XDOT), (K, nv),
                          f"{self.twin.path}: drift_many")
             return a0, np.zeros((K, nv)), np.zeros(K)
         if self.twin.drift is not None:
@@ -293,13 +289,6 @@ class TwinProbe:
         _, _, h = self.drift_differences(T[heads], X[heads], TAU[heads], XDOT[heads], own)
         chosen = np.repeat(h, np.diff(np.r_[heads, len(group)]))
         return [(float(c),) for c in chosen]
-
-
-def _shaped(value, shape: tuple, what: str) -> np.ndarray:
-    out = np.asarray(value, float)
-    if out.shape != shape:
-        raise ValueError(f"{what} returned shape {out.shape}, not {shape}")
-    return out
 
 
 def distinct(group: np.ndarray, TAU: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

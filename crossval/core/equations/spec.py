@@ -265,7 +265,7 @@ class EquationModel:
     def set_speeds_many(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """:meth:`set_speeds` row by row: (N, n_x) and (N, n_speeds) -> (N, n_x)."""
         if self.with_speeds_many is not None:
-            return _rows(self.with_speeds_many(X, U), np.shape(X),
+            return shaped(self.with_speeds_many(X, U), np.shape(X),
                          f"{self.label}: with_speeds_many")
         if self.with_speeds is not None:
             return np.array([self.set_speeds(x, u) for x, u in zip(X, U)], float).reshape(
@@ -280,7 +280,7 @@ class EquationModel:
         if len(T) == 0:
             return np.zeros(np.shape(X))
         if self.rhs_many is not None:
-            return _rows(self.rhs_many(T, X, TAU), np.shape(X), f"{self.label}: rhs_many")
+            return shaped(self.rhs_many(T, X, TAU), np.shape(X), f"{self.label}: rhs_many")
         return np.array([np.asarray(self.rhs(t, x, tau), float)
                          for t, x, tau in zip(T, X, TAU)], float).reshape(np.shape(X))
 
@@ -290,7 +290,7 @@ class EquationModel:
         if len(T) == 0:
             return np.zeros((0, n, n))
         if self.mass_matrix_many is not None:
-            return _rows(self.mass_matrix_many(T, X, TAU), (len(T), n, n),
+            return shaped(self.mass_matrix_many(T, X, TAU), (len(T), n, n),
                          f"{self.label}: mass_matrix_many")
         return np.array([np.asarray(self.mass_matrix(t, x, tau), float)
                          for t, x, tau in zip(T, X, TAU)], float).reshape(len(T), n, n)
@@ -333,7 +333,8 @@ class EquationSpec:
             raise ValueError(f"equation models with the same label: {labels}")
 
 
-def _rows(value, shape: tuple, what: str) -> np.ndarray:
+def shaped(value, shape: tuple, what: str) -> np.ndarray:
+    """``value`` as floats of ``shape``, or a one-line error naming ``what``."""
     out = np.asarray(value, float)
     if out.shape != tuple(shape):
         raise ValueError(f"{what} returned shape {out.shape}, not {tuple(shape)}")

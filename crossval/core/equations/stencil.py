@@ -25,25 +25,22 @@ W10 = np.array([5.0 / 6.0, -5.0 / 21.0, 5.0 / 84.0, -5.0 / 504.0, 1.0 / 1260.0])
 
 
 def central(f: Callable[[float], np.ndarray], h: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(D10(h), bound)`` of ``f'(0)``: the tenth-order estimate and its error bound."""
-    at = {k: (np.asarray(f(k * h), float), np.asarray(f(-k * h), float))
-          for k in (1, 2, 3, 4, 5, 6, 8, 10)}
-    d1 = sum(w * (at[k][0] - at[k][1]) for w, k in zip(W10, (1, 2, 3, 4, 5))) / h
-    d2 = sum(w * (at[k][0] - at[k][1]) for w, k in zip(W10, (2, 4, 6, 8, 10))) / (2.0 * h)
-    rounding = EPS * sum(abs(w) * (np.abs(at[k][0]) + np.abs(at[k][1]))
-                         for w, k in zip(W10, (1, 2, 3, 4, 5))) / h
-    return d1, np.abs(d1 - d2) / (2.0 ** 10 - 1.0) + rounding
+    """``(D10(h), bound)`` of ``f'(0)``: the tenth-order estimate and its error bound (one row of
+    :func:`central_rows`)."""
+    at = {k: (np.atleast_1d(np.asarray(f(k * h), float))[None],
+              np.atleast_1d(np.asarray(f(-k * h), float))[None]) for k in POINTS}
+    d, b = central_rows(at, np.array([h], float))
+    return d[0], b[0]
 
 
 def best_step(f: Callable[[float], np.ndarray], steps: Sequence[float]
               ) -> tuple[np.ndarray, np.ndarray, float]:
-    """``(derivative, bound, step)`` for the candidate step with the smallest largest bound."""
-    best = None
-    for h in steps:
-        d, b = central(f, h)
-        if best is None or float(np.max(b)) < float(np.max(best[1])):
-            best = (d, b, h)
-    return best
+    """``(derivative, bound, step)`` for the candidate step with the smallest largest bound
+    (one row of :func:`best_rows`)."""
+    m = np.atleast_1d(np.asarray(f(0.0), float)).size
+    d, b, h = best_rows(lambda rows, hs: tuple(v[None] for v in central(f, float(hs[0]))),
+                        [tuple(steps)], m)
+    return d[0], b[0], float(h[0])
 
 
 def flow_steps(rate_scale: float) -> tuple[float, ...]:
