@@ -99,3 +99,38 @@ def test_the_python_text_of_a_compiled_rhs_is_numbas(params):
             python(0.0, X[k].copy(), U[k].copy(), p, b)
             np.testing.assert_allclose(b, a, rtol=1e-13, atol=1e-13 * np.abs(a).max())
             np.testing.assert_allclose(rows[k], a, rtol=1e-13, atol=1e-13 * np.abs(a).max())
+
+
+def test_the_butterflys_right_hand_sides_as_python_and_on_arrays_are_numbas():
+    """The butterfly's check runs its generated modules' text as Python and their arithmetic over
+    arrays (:mod:`analytic.butterfly.rows`, model 2 through LAPACK): both agree with numba's
+    compilation, models 1 (both rolling rules) and 2 (with and without Baumgarte terms), at
+    states near the constraint manifold."""
+    from analytic.butterfly import excess, generated, reduced, rows
+    from crossval.core.harness import load
+    from crossval.systems import get_system
+    bp = load(get_system("butterfly"))[1]
+    rng = np.random.default_rng(11)
+    p1 = reduced.parameter_vector(bp)
+    cases = [(g, rows.model1_rows(g.split("_")[1]), p1, 1e-15) for g in
+             ("model1_centre", "model1_outline")]
+    # model 2's KKT system is solved by LAPACK on arrays: its rounding differs (the Baumgarte
+    # rate 200 1/s squared multiplies the rounding of the residual Phi)
+    cases += [("model2", rows.model2_rows(), excess.parameter_vector(bp, a), tol)
+              for a, tol in ((0.0, 1e-12), (excess.ALPHA, 1e-11))]
+    for group, on_arrays, p, tol in cases:
+        n_x = 10 if group == "model2" else 4
+        X = rng.uniform(-3, 3, (60, 4))
+        if group == "model2":
+            X = np.array([excess.consistent_state(bp, *x) for x in X])
+            X[:, :5] += rng.normal(0.0, 1e-6, (60, 5))          # off the manifold: Phi enters
+        U = rng.uniform(-0.05, 0.05, (60, 1))
+        many = on_arrays(np.zeros(60), X, U, p)
+        python, compiled = generated.python_rhs(group), generated.compiled_rhs(group)
+        for k in range(60):
+            a, b = np.empty(n_x), np.empty(n_x)
+            compiled(0.0, X[k].copy(), U[k].copy(), p, a)
+            python(0.0, X[k].copy(), U[k].copy(), p, b)
+            scale = np.abs(a).max()
+            np.testing.assert_allclose(b, a, rtol=0, atol=1e-14 * scale, err_msg=group)
+            np.testing.assert_allclose(many[k], a, rtol=0, atol=tol * scale, err_msg=group)

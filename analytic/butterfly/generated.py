@@ -38,7 +38,8 @@ from functools import lru_cache
 import numpy as np
 
 from analytic.held.abi import RHS_SIGNATURE_TEXT
-from analytic.held.codegen import lambdified_source, load_rhs, package_key_source
+from analytic.held.codegen import (lambdified_source, load_rhs, package_key_source,
+                                   python_namespace)
 from analytic.held.store import CacheEntry, cached
 
 GROUPS = ("model1_centre", "model1_outline", "model2")
@@ -46,8 +47,8 @@ FLAVOURS = ("py", "nb")
 #: model-2 parameter layout: params.vector(), alpha [1/s], gamma(0) [rad], arc-length coefficients [m]
 MODEL2_ALPHA, MODEL2_GAMMA0, MODEL2_ARC = 8, 9, 10
 #: every module of this package, all in the key (a test checks the list against the folder)
-SOURCES = ("__init__", "excess", "generated", "geometry", "params", "reduced", "simulate", "sliding",
-           "symbolic", "thesis", "traction")
+SOURCES = ("__init__", "excess", "generated", "geometry", "params", "reduced", "rows", "simulate",
+           "sliding", "symbolic", "thesis", "traction")
 _FOLDER = __file__[:-len("generated.py")]
 _JIT = "@numba.njit(cache=True, error_model='numpy')"
 
@@ -291,6 +292,15 @@ def compiled_module(group: str) -> dict:
 def compiled_rhs(group: str):
     """The numba ``rhs(t, x, u, p, out)`` of ``group``."""
     return compiled_module(group)["rhs"]
+
+
+@lru_cache(maxsize=None)
+def python_rhs(group: str):
+    """The same ``rhs(t, x, u, p, out)`` of ``group`` as plain Python: the numba module's text
+    executed without its decorators (:func:`analytic.held.codegen.python_namespace`; no numba
+    import). Slow state by state; the equation check uses it beside :mod:`.rows`."""
+    sig = "@numba.njit(RHS_SIGNATURE_TEXT, cache=True, error_model='numpy')"
+    return python_namespace(entry(group, "nb"), (_JIT, sig))["rhs"]
 
 
 def parameter_vector(group: str, params, alpha: float | None = None) -> np.ndarray:

@@ -68,13 +68,23 @@ def load_rhs_python(entry: CacheEntry):
     straight-line body runs on arrays too (:func:`analytic.held.rows.rhs_rows`), which is what
     the equation check uses it for."""
     decorator = f"@numba.njit({RHS_SIGNATURE_TEXT!r}, cache=True, error_model='numpy')"
+    return python_namespace(entry, (decorator,))["rhs"]
+
+
+def python_namespace(entry: CacheEntry, decorators: Sequence[str]) -> dict:
+    """The namespace of the numba module of ``entry`` executed as plain Python: the same text
+    without ``import numba`` and without its decorator lines, each one of ``decorators`` (their
+    exact text, each present; any other ``@numba`` line is refused), so that no numba is
+    imported. Line numbers stay those of the file."""
     lines = entry.text.split("\n")
-    if lines.count("import numba") != 1 or lines.count(decorator) != 1:
-        raise ValueError(f"{entry.path}: not a right-hand side printed by rhs_source")
-    text = "\n".join(line for line in lines if line not in ("import numba", decorator))
+    stray = [ln for ln in lines if ln.lstrip().startswith("@numba") and ln not in decorators]
+    if lines.count("import numba") != 1 or stray or not all(d in lines for d in decorators):
+        raise ValueError(f"{entry.path}: not a module printed by this package's generators")
+    drop = {"import numba", *decorators}
+    text = "\n".join("" if line in drop else line for line in lines)
     ns = {"__name__": entry.path.stem + "_python", "__file__": str(entry.path)}
     exec(compile("\n" + text, str(entry.path), "exec"), ns)
-    return ns["rhs"]
+    return ns
 
 
 @cache

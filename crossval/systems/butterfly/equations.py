@@ -17,6 +17,11 @@ constraints ``G_dep q''_dep = -G' q'``.  The
 outline-rule model's dynamics are those of its own (wrong) constraint, projected
 consistently: its defect is kinematic, the contact slip MuJoCo's contact rows see, which the
 check must name (and nothing in the dynamics).
+
+The right-hand sides are the generated modules' own text run as plain Python state by state
+(:func:`analytic.butterfly.generated.python_rhs`) and their arithmetic over arrays
+(:mod:`analytic.butterfly.rows`), compared with each other by the check: the check loads no
+numba.
 """
 from __future__ import annotations
 
@@ -24,7 +29,7 @@ from functools import partial
 
 import numpy as np
 
-from analytic.butterfly import excess, generated, reduced
+from analytic.butterfly import excess, generated, reduced, rows
 from analytic.held.rows import as_rows
 from crossval.core.equations import (EquationModel, EquationSpec, ExpectedDefect, ExpectedTerm,
                                      Sample, TwinMap, evenly)
@@ -94,6 +99,10 @@ def _rhs(rhs, p, n, t, x, tau):
     out = np.empty(n)
     rhs(float(t), np.ascontiguousarray(x, float), np.ascontiguousarray(tau, float), p, out)
     return out
+
+
+def _rhs_many(rows_fn, p, T, X, TAU):
+    return rows_fn(T, X, TAU, p)
 
 
 def _reduced_mass(mh, pv, t, x, tau):
@@ -336,21 +345,22 @@ def spec(params, paths, references) -> EquationSpec:
             "the model's rolling term is the outline's arc length |c'| instead of the centre "
             "path's s_p' = |c'| + rho gamma' (the other public variant): its ball spins at a "
             "rate MuJoCo's contacts do not allow")
-        rhs, p = generated.compiled_rhs(f"model1_{variant}"), reduced.parameter_vector(params)
+        rhs, p = generated.python_rhs(f"model1_{variant}"), reduced.parameter_vector(params)
         models.append(EquationModel(
             label, speeds, units, (2, 3), (CHANNEL,), partial(_rhs, rhs, p, 4),
             (_twin(path, _Reduced(layout, params, variant), offset),), _reduced_draw,
             partial(_along, np.asarray), mass_matrix=partial(_reduced_mass, m, pv),
             expected=expected, description=f"model 1, {variant} rolling rule",
-            equation_notes=notes, mass_matrix_many=partial(_reduced_mass_many, as_rows(m), pv)))
+            equation_notes=notes, mass_matrix_many=partial(_reduced_mass_many, as_rows(m), pv),
+            rhs_many=partial(_rhs_many, rows.model1_rows(variant), p)))
     ex = _Excess(layout, params)
-    rhs, p = excess.compiled_rhs(), excess.parameter_vector(params, BAUMGARTE)
+    rhs, p = generated.python_rhs("model2"), excess.parameter_vector(params, BAUMGARTE)
     models.append(EquationModel(
         "model2", speeds, units, (5, 9), (CHANNEL,), partial(_rhs, rhs, p, 10),
         (_twin(path, ex, offset),), partial(_excess_draw, params),
         partial(_along, lambda s: excess.consistent_state(params, *s)),
         mass_matrix=partial(_excess_mass, ex, params), with_speeds=partial(_excess_rates, params),
         description="model 2, excess coordinates with multipliers", equation_notes=notes,
-        with_speeds_many=ex.with_speeds_many,
+        with_speeds_many=ex.with_speeds_many, rhs_many=partial(_rhs_many, rows.model2_rows(), p),
         mass_matrix_many=partial(_excess_mass_many, ex, params)))
     return EquationSpec(tuple(models), BOX)
