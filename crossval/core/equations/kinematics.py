@@ -79,6 +79,8 @@ class KinematicProbe:
         #: each geom's family name (:func:`_family`), looked up once
         self._families = [_family(_name(self.m, mujoco.mjtObj.mjOBJ_GEOM, g, "geom"))
                           for g in range(self.m.ngeom)]
+        self._jp, self._jr = np.zeros((3, self.m.nv)), np.zeros((3, self.m.nv))
+        self._equalities = bool(self.m.neq)
         self.devices = []
         for name in twin.devices:
             i = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
@@ -112,54 +114,55 @@ class KinematicProbe:
         def add(key, v, allowance):
             old = out.get(key, (0.0, 0.0))
             out[key] = (max(old[0], v), max(old[1], allowance))
-        for row in range(d.nefc):
-            if int(d.efc_type[row]) == _EQUALITY:
+        if self._equalities:
+            for row in np.flatnonzero(d.efc_type[:d.nefc] == _EQUALITY):
                 name = _name(m, mujoco.mjtObj.mjOBJ_EQUALITY, int(d.efc_id[row]), "#")
                 add("equality " + name, abs(float(d.efc_vel[row])), 0.0)
-        for c, key in self._rolling_contacts():
-            v, w = self._relative(c)
-            allowance = float(np.linalg.norm(w)) * (abs(float(c.dist)) / 2.0
-                                                    + self.probe.twin.contact_offset)
-            frame = np.asarray(c.frame).reshape(3, 3)
-            rows = [abs(float(x)) for x in frame @ v]
-            if c.dim >= 4:
-                rows.append(abs(float(frame[0] @ w)))
-            if c.dim >= 6:
-                rows += [abs(float(x)) for x in frame[1:] @ w]
-            trans = max(rows[:3] if c.dim > 1 else rows[:1])
-            add(key, max([trans] + rows[3:]), allowance)
+        offset = self.probe.twin.contact_offset
+        con = d.contact
+        for i, key in self._rolling_contacts():
+            v, w = self._relative(con.pos[i], con.geom[i])
+            allowance = float(np.linalg.norm(w)) * (abs(float(con.dist[i])) / 2.0 + offset)
+            frame, dim = con.frame[i].reshape(3, 3), int(con.dim[i])
+            rows = np.abs(frame @ v)
+            trans = float(rows.max() if dim > 1 else rows[0])
+            if dim >= 4:
+                trans = max(trans, abs(float(frame[0] @ w)))
+            if dim >= 6:
+                trans = max(trans, float(np.abs(frame[1:] @ w).max()))
+            add(key, trans, allowance)
         for name, i in self.devices:
             add(f"device {name}", abs(float(d.actuator_velocity[i])), 0.0)
         return out
 
     def _rolling_contacts(self):
-        """The contacts the model rolls on: of each pair of geom families (``front_edge_12`` is
-        of ``front_edge``), the nearest, and those within a thousandth of ``contact_distance`` of it
-        (a ball over a vertex of a capsule chain touches both capsules); each nearer than
-        ``contact_distance`` or penetrating."""
+        """The contacts the model rolls on, as (index into ``d.contact``, key): of each pair of
+        geom families (``front_edge_12`` is of ``front_edge``), the nearest, and those within a
+        thousandth of ``contact_distance`` of it (a ball over a vertex of a capsule chain touches
+        both capsules); each nearer than ``contact_distance`` or penetrating."""
         d = self.d
+        if not d.ncon:
+            return
         limit = self.probe.twin.contact_distance
+        dist, geoms = d.contact.dist, d.contact.geom
         groups: dict[str, list] = {}
-        for i in range(d.ncon):
-            c = d.contact[i]
-            if c.dist > limit:
-                continue
-            g1, g2 = self._families[c.geom[0]], self._families[c.geom[1]]
-            groups.setdefault(f"contact {g1}/{g2}", []).append(c)
+        for i in np.flatnonzero(~(dist > limit)):
+            g1, g2 = self._families[geoms[i, 0]], self._families[geoms[i, 1]]
+            groups.setdefault(f"contact {g1}/{g2}", []).append(int(i))
         for key, cs in groups.items():
-            nearest = min(c.dist for c in cs)
-            for c in cs:
-                if c.dist <= nearest + 1e-3 * limit:
-                    yield c, key
+            nearest = min(dist[i] for i in cs)
+            for i in cs:
+                if dist[i] <= nearest + 1e-3 * limit:
+                    yield i, key
 
-    def _relative(self, c) -> tuple[np.ndarray, np.ndarray]:
+    def _relative(self, pos, geoms) -> tuple[np.ndarray, np.ndarray]:
         """Velocity and angular velocity (world) of geom 2's body relative to geom 1's at the
-        contact point: MuJoCo's contact rows (``mj_jacDifPair``) before the frame."""
+        contact point ``pos``: MuJoCo's contact rows (``mj_jacDifPair``) before the frame."""
         m, d = self.m, self.d
-        jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        jp, jr = self._jp, self._jr
         v, w = np.zeros(3), np.zeros(3)
-        for sign, g in ((-1.0, c.geom[0]), (1.0, c.geom[1])):
-            mujoco.mj_jac(m, d, jp, jr, c.pos, int(m.geom_bodyid[g]))
+        for sign, g in ((-1.0, geoms[0]), (1.0, geoms[1])):
+            mujoco.mj_jac(m, d, jp, jr, pos, int(m.geom_bodyid[g]))
             v += sign * (jp @ d.qvel)
             w += sign * (jr @ d.qvel)
         return v, w

@@ -179,16 +179,15 @@ def edge_capsules(model: mujoco.MjModel, frame: int):
     Returns (ids, A, B): ``A[k]``, ``B[k]`` (3,) are the two ends of capsule ``ids[k]``.
     Capsules with contype = conaffinity = 0 are decoration and not part of the chain.
     """
-    caps = [k for k in range(model.ngeom) if model.geom_bodyid[k] == frame
-            and model.geom_type[k] == mujoco.mjtGeom.mjGEOM_CAPSULE
-            and model.geom_contype[k] | model.geom_conaffinity[k]]
-    A, B = np.empty((len(caps), 3)), np.empty((len(caps), 3))
-    rot = np.empty(9)
+    caps = np.flatnonzero((model.geom_bodyid == frame)
+                          & (model.geom_type == mujoco.mjtGeom.mjGEOM_CAPSULE)
+                          & ((model.geom_contype | model.geom_conaffinity) != 0))
+    rot = np.empty((len(caps), 9))
     for i, k in enumerate(caps):
-        mujoco.mju_quat2Mat(rot, model.geom_quat[k])
-        half = model.geom_size[k, 1] * rot.reshape(3, 3)[:, 2]
-        A[i], B[i] = model.geom_pos[k] - half, model.geom_pos[k] + half
-    return caps, A, B
+        mujoco.mju_quat2Mat(rot[i], model.geom_quat[k])
+    half = model.geom_size[caps, 1:2] * rot[:, [2, 5, 8]]
+    pos = model.geom_pos[caps]
+    return [int(k) for k in caps], pos - half, pos + half
 
 
 def chain_order(A: np.ndarray, B: np.ndarray) -> np.ndarray:
