@@ -134,3 +134,30 @@ def test_the_butterflys_right_hand_sides_as_python_and_on_arrays_are_numbas():
             scale = np.abs(a).max()
             np.testing.assert_allclose(b, a, rtol=0, atol=1e-14 * scale, err_msg=group)
             np.testing.assert_allclose(many[k], a, rtol=0, atol=tol * scale, err_msg=group)
+
+
+def test_the_bytecode_scan_reads_what_dis_reads():
+    """The straight-line test and the global names come from the raw bytecode (fast); over every
+    code object of the analytic package they are what ``dis``'s instructions say."""
+    import dis
+    import types
+    from pathlib import Path
+
+    from analytic.held.rows import _scan
+
+    def walk(code):
+        yield code
+        for c in code.co_consts:
+            if isinstance(c, types.CodeType):
+                yield from walk(c)
+    root = Path(__file__).resolve().parents[1] / "analytic"
+    seen = 0
+    for path in sorted(root.rglob("*.py")):
+        for code in walk(compile(path.read_text(encoding="utf-8"), str(path), "exec")):
+            ins = list(dis.get_instructions(code))
+            straight = not any(isinstance(c, types.CodeType) for c in code.co_consts) and not any(
+                "JUMP" in i.opname or i.opname in ("FOR_ITER", "SEND") for i in ins)
+            names = frozenset(i.argval for i in ins if i.opname == "LOAD_GLOBAL")
+            assert _scan.__wrapped__(code) == (straight, names), (path, code.co_name)
+            seen += 1
+    assert seen > 500

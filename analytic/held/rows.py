@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import dis
 import math
+import sys
 import types
+from functools import lru_cache
 from typing import Callable
 
 import numpy as np
@@ -41,23 +43,47 @@ class _ArrayMath:
 _BUILTINS = {"abs": abs}
 
 
-def _straight_line(code: types.CodeType) -> bool:
-    """No jump, loop or nested code: every statement runs once, in order, for any values."""
+#: the opcodes that jump or loop (every name with JUMP in it, FOR_ITER, SEND)
+_JUMPS = frozenset(op for op, name in enumerate(dis.opname)
+                   if "JUMP" in name or name in ("FOR_ITER", "SEND"))
+_LOAD_GLOBAL, _EXTENDED_ARG = dis.opmap["LOAD_GLOBAL"], dis.EXTENDED_ARG
+#: since 3.11 LOAD_GLOBAL's argument is the name's index shifted left by one
+_GLOBAL_SHIFT = 1 if sys.version_info >= (3, 11) else 0
+
+
+@lru_cache(maxsize=256)
+def _scan(code: types.CodeType) -> tuple[bool, frozenset]:
+    """(straight-line: no jump, loop or nested code; the names the code loads as globals or
+    builtins), read from the raw bytecode (``dis``'s instruction objects cost ~4 ms for a
+    generated function of a few hundred lines)."""
+    raw, names, ext, straight = code.co_code, set(), 0, True
+    for i in range(0, len(raw), 2):
+        op, arg = raw[i], raw[i + 1] | ext
+        if op == _EXTENDED_ARG:
+            ext = arg << 8
+            continue
+        ext = 0
+        if op in _JUMPS:
+            straight = False
+        elif op == _LOAD_GLOBAL:
+            names.add(code.co_names[arg >> _GLOBAL_SHIFT])
     if any(isinstance(c, types.CodeType) for c in code.co_consts):
-        return False
-    return not any("JUMP" in i.opname or i.opname in ("FOR_ITER", "SEND")
-                   for i in dis.get_instructions(code))
+        straight = False
+    return straight, frozenset(names)
 
 
 def _rebound(fn) -> types.FunctionType | None:
     """``fn``'s code with ``math`` and the functions imported from it (under any name) bound to
     numpy's; None when the code is not straight-line or uses any other global or builtin."""
     py = getattr(fn, "py_func", fn)          # a numba dispatcher's Python function
-    if not isinstance(py, types.FunctionType) or py.__closure__ or not _straight_line(py.__code__):
+    if not isinstance(py, types.FunctionType) or py.__closure__:
+        return None
+    straight, names = _scan(py.__code__)
+    if not straight:
         return None
     scope = {"__builtins__": dict(_BUILTINS), "math": _ArrayMath()}
     by_identity = {id(getattr(math, k)): k for k in _NUMPY if hasattr(math, k)}
-    for name in _global_names(py.__code__):
+    for name in names:
         if name == "math":
             if py.__globals__.get("math") is not math:
                 return None
@@ -69,11 +95,6 @@ def _rebound(fn) -> types.FunctionType | None:
         elif name not in _BUILTINS:
             return None
     return types.FunctionType(py.__code__, scope, py.__name__, py.__defaults__)
-
-
-def _global_names(code: types.CodeType) -> set[str]:
-    """The names the code loads as globals (or builtins)."""
-    return {i.argval for i in dis.get_instructions(code) if i.opname == "LOAD_GLOBAL"}
 
 
 def rhs_rows(rhs) -> Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None:
