@@ -3,7 +3,9 @@
     python benchmarks/bench_equations.py [--base COMMIT] [--repeat 2]
 
 Each bundled system (and the turntable, through ``--systems``) is run ``--repeat`` times in a
-fresh interpreter, warm (the derivation cache filled by a first run); the best wall time and
+fresh interpreter, warm (the derivation cache filled by a first run, and Python's bytecode cache
+by ``compileall``: Python fills it on import too, except where ``PYTHONDONTWRITEBYTECODE`` is
+set, as on this machine); the best wall time and
 the median are printed beside the best run's own time of the check (``wall_s`` of the JSON:
 sampling, MuJoCo and the models, without the interpreter's start and imports), its stages
 (``stages_s``: the reference runs, building the models, drawing the states, evaluating them on
@@ -75,6 +77,9 @@ def main() -> None:
         trees = {"now": ROOT}
         if args.base:
             trees["base"] = unpack(args.base, Path(tmp) / "base")
+        for tree in trees.values():          # Python's bytecode cache, filled as on import
+            subprocess.run([sys.executable, "-m", "compileall", "-q", "crossval", "analytic",
+                            "examples"], cwd=tree, check=True, capture_output=True)
         for system in SYSTEMS:
             runs: dict = {k: [] for k in trees}
             outs = {k: Path(tmp) / f"{k}_{system}.json" for k in trees}
