@@ -138,6 +138,14 @@ class ModelSystem(System):
     #: (at every 20th state, in its "state map" record).
     state_map_jacobian: Callable[..., np.ndarray] | None = None
     state_map_drift: Callable[..., np.ndarray] | None = None
+    #: optional forms of the maps at N states at once, a speed-up of the equation check only
+    #: (each compared with its one-state form at every 20th state): ``to_mujoco_many(model,
+    #: t, X, U, p) -> {field: (N, size)}`` (the ``MjData`` fields ``to_mujoco`` writes: qpos,
+    #: qvel, ctrl...), ``state_map_jacobian_many(model, t, X, U, p)`` (N, nv, n_speeds) and
+    #: ``state_map_drift_many(model, t, X, U, p, Xdot, Udot)`` (N, nv); ``t`` (N,)
+    to_mujoco_many: Callable[..., Mapping[str, np.ndarray]] | None = None
+    state_map_jacobian_many: Callable[..., np.ndarray] | None = None
+    state_map_drift_many: Callable[..., np.ndarray] | None = None
 
     def __post_init__(self):
         self.mjcf = Path(self.mjcf)
@@ -150,6 +158,11 @@ class ModelSystem(System):
             raise ValueError(f"{self.name}: no MJCF field given for parameter(s) {missing}")
         from .api_inputs import check_wiring
         check_wiring(self.name, self.model.input_names, self.inputs)
+        for many, one in (("state_map_jacobian_many", "state_map_jacobian"),
+                          ("state_map_drift_many", "state_map_drift")):
+            if getattr(self, many) is not None and getattr(self, one) is None:
+                raise ValueError(f"{self.name}: {many} without {one} (the one-state form it "
+                                 "is checked against)")
         self.animated_scenario = self.scenario_list[0].name if self.scenario_list else None
 
     def __hash__(self):

@@ -7,7 +7,10 @@ actuators, and the Jacobian and the velocity-product term of the map are taken b
 differences (:mod:`crossval.core.equations.stencil`), or from the system's
 ``state_map_jacobian`` and ``state_map_drift`` where the user gives them (checked against
 those differences: a closed form is exact to rounding, the differences to about 1e-12 of
-the terms, and far fewer calls of ``to_mujoco``).  The states:
+the terms, and far fewer calls of ``to_mujoco``).  A generated model's right-hand side and
+mass matrix run on arrays of states (:mod:`analytic.mechanics_rows`), and so do the maps
+where the user gives their many-state forms (``to_mujoco_many``...): speed-ups only, each
+compared with its one-state form.  The states:
 
 * configurations (and times) the scenarios' analytic runs visit, so that whatever
   constraints the coordinates carry (unit quaternions, say) hold;
@@ -82,13 +85,27 @@ def _put(system, p, actuators, columns, model, data, t, x, tau) -> None:
     data.ctrl[actuators] = tau[columns]
 
 
+def _put_many(system, p, actuators, columns, model, T, X, TAU) -> dict:
+    fields = dict(system.to_mujoco_many(model, T, X, TAU, p))
+    ctrl = np.array(fields.get("ctrl", np.zeros((len(T), model.nu))), float)
+    if ctrl.shape == (len(T), model.nu):          # else the check names the wrong shape
+        ctrl[:, actuators] = TAU[:, columns]
+    fields["ctrl"] = ctrl
+    return fields
+
+
 def _shaped(system, path, field_name: str, value, shape: tuple, t, x) -> np.ndarray:
-    """A user's closed form as a finite array of ``shape``, or a ModelError naming the field."""
+    """A user's closed form as a finite array of ``shape``, or a ModelError naming the field
+    (and the first state where it is not finite: ``t`` (N,), ``x`` (N, n_x) for a many-state
+    form)."""
     out = np.asarray(value, float)
     if out.shape != shape:
         raise ModelError(path, f"{system.name}: {field_name} returned shape {out.shape}, "
                          f"expected {shape} (nv of the MJCF, and the model's independent speeds)")
     if not np.all(np.isfinite(out)):
+        if np.ndim(t):
+            k = int(np.argmax(~np.all(np.isfinite(out.reshape(len(t), -1)), axis=1)))
+            t, x = t[k], x[k]
         raise ModelError(path, f"{system.name}: {field_name} returned a non-finite value at "
                          f"t = {t:g} s, x = {np.round(np.asarray(x, float), 6).tolist()}")
     return out
@@ -99,10 +116,28 @@ def _jacobian(system, p, m, path, t, x, tau) -> np.ndarray:
                    (m.nv, len(system.model.state_names) - system.model.n_q), t, x)
 
 
+def _jacobian_many(system, p, m, path, T, X, TAU) -> np.ndarray:
+    n = len(system.model.state_names) - system.model.n_q
+    return _shaped(system, path, "state_map_jacobian_many",
+                   system.state_map_jacobian_many(m, T, X, TAU, p), (len(T), m.nv, n), T, X)
+
+
+def _drift_many(system, p, m, path, input_rates, T, X, TAU, XDOT) -> np.ndarray:
+    UDOT = (np.array([input_rates(tau) for tau in TAU]).reshape(TAU.shape)
+            if input_rates is not None else np.zeros_like(TAU))
+    return _shaped(system, path, "state_map_drift_many",
+                   system.state_map_drift_many(m, T, X, TAU, p, XDOT, UDOT), (len(T), m.nv),
+                   T, X)
+
+
 def _drift(system, p, m, path, input_rates, t, x, tau, xdot) -> np.ndarray:
     udot = input_rates(tau) if input_rates is not None else np.zeros(len(tau))
     return _shaped(system, path, "state_map_drift",
                    system.state_map_drift(m, t, x, tau, p, xdot, udot), (m.nv,), t, x)
+
+
+def _many(form, p, T, X, TAU) -> np.ndarray:
+    return form(T, X, TAU, p)
 
 
 def spec(system, params, mjcfs, refs) -> EquationSpec | None:
@@ -134,13 +169,27 @@ def spec(system, params, mjcfs, refs) -> EquationSpec | None:
                if system.state_map_jacobian is not None else None)
         drift = (partial(_drift, system, p, m, Path(path), input_flow if pairs else None)
                  if system.state_map_drift is not None else None)
+        many = {}
+        if system.to_mujoco_many is not None:
+            many["put_many"] = partial(_put_many, system, p, acts, driven)
+        if system.state_map_jacobian_many is not None:
+            many["jacobian_many"] = partial(_jacobian_many, system, p, m, Path(path))
+        if system.state_map_drift_many is not None:
+            many["drift_many"] = partial(_drift_many, system, p, m, Path(path),
+                                         input_flow if pairs else None)
         twins.append(TwinMap(label, Path(path), partial(_put, system, p, acts, driven),
-                             jacobian=jac, drift=drift, devices=devices))
+                             jacobian=jac, drift=drift, devices=devices, **many))
     box = _Box(refs, model.n_q, names)
     mass = (lambda t, x, tau: model.mass_matrix(t, x, tau, p)) if model.has_mass_matrix else None
+    from analytic.mechanics_rows import many_forms
+    forms = many_forms(model)                # a generated model's code over arrays: a speed-up
+    rhs_many = partial(_many, forms.rhs, p) if forms is not None else None
+    mass_many = (partial(_many, forms.mass, p) if forms is not None and forms.mass is not None
+                 and mass is not None else None)
     em = EquationModel("analytic", speeds, units, tuple(range(model.n_q, len(model.state_names))),
                        names, lambda t, x, tau: model.rhs(t, x, tau, p), tuple(twins), box.draw,
                        partial(_along, names), mass_matrix=mass,
                        description=f"{system.name}'s analytic model",
-                       input_flow=input_flow if pairs else None)
+                       input_flow=input_flow if pairs else None, rhs_many=rhs_many,
+                       mass_matrix_many=mass_many)
     return EquationSpec((em,), BOX)

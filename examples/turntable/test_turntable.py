@@ -39,11 +39,44 @@ def test_the_equations_without_closed_forms():
     """With no closed form the check differences ``to_mujoco`` itself (what a user gets with no
     line more): nothing flagged, each tolerance raised only by the stated difference bound."""
     from dataclasses import replace
-    system = replace(ts.SYSTEM, state_map_jacobian=None, state_map_drift=None)
+    system = replace(ts.SYSTEM, state_map_jacobian=None, state_map_drift=None,
+                     to_mujoco_many=None, state_map_jacobian_many=None,
+                     state_map_drift_many=None)
     report = assert_equations_agree(system, states=200, along=10, jobs=1)
     for r in report.records:
         if r.kind == "dynamics":
             assert 0.0 < r.bound and r.tolerance == max(1e-12, 10 * r.bound) <= 1e-10
+
+
+def test_the_many_state_maps_are_the_one_state_maps_and_a_wrong_one_is_named():
+    """turntable_many.py's maps over arrays, compared by the check with the one-state maps: equal
+    to rounding; one with a 1e-6 error in its drift is named by its own term of the "state map"
+    record (the equations it then corrupts fail too), the other forms are not."""
+    from dataclasses import replace
+
+    from crossval.core.equations import check_equations
+
+    import turntable_many
+    params = ts.SYSTEM.load(ts.SYSTEM.mjcf)
+    report = check_equations(ts.SYSTEM, params, [ts.SYSTEM.mjcf], states=100, along=5)
+    terms = {t.name: t for t in next(r for r in report.records if r.equation == "state map").terms}
+    for name in ("put_many matches put", "jacobian_many matches jacobian",
+                 "drift_many matches drift", "rhs_many matches rhs",
+                 "mass_matrix_many matches mass_matrix"):
+        assert terms[name].value <= 1e-13 and not terms[name].flagged, name
+
+    def off(*args):
+        a0 = turntable_many.map_drift_many(*args)
+        return a0 * (1.0 + 1e-6)
+    wrong = replace(ts.SYSTEM, state_map_drift_many=off)
+    report = check_equations(wrong, params, [wrong.mjcf], states=100, along=5)
+    flagged = [(r.equation, t.name) for r in report.records for t in r.terms if t.flagged]
+    assert ("state map", "drift_many matches drift") in flagged, flagged
+    assert not any(n in ("put_many matches put", "jacobian_many matches jacobian")
+                   for _, n in flagged), flagged
+    import pytest
+    with pytest.raises(ValueError, match="state_map_jacobian_many without state_map_jacobian"):
+        replace(ts.SYSTEM, state_map_jacobian=None)
 
 
 def test_the_derivation_meets_its_closed_form():

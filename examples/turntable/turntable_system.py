@@ -14,6 +14,8 @@ import numpy as np
 from crossval.api import (ConvergenceSpec, MechanicsModel, ModelSystem, OpenLoop, Premise,
                           Scenario, Step, Tolerance, judge, register)
 
+import turntable_many      # optional: the maps at many states at once (a speed-up of the check)
+
 HERE = Path(__file__).resolve().parent
 
 
@@ -181,6 +183,9 @@ SYSTEM = register(ModelSystem(
                                 "centre_xy", "slip_speed", rolling_timeconst),
     animation_body="ball", ghost_bodies=("ball",),
     state_map_jacobian=map_jacobian, state_map_drift=map_drift,
+    to_mujoco_many=partial(turntable_many.to_mujoco_many, _penetration),
+    state_map_jacobian_many=turntable_many.map_jacobian_many,
+    state_map_drift_many=turntable_many.map_drift_many,
     notes="**What limits the trajectory agreement (measured by `explain_residual.py`)**, where "
           "the equations agree (the tables above): MuJoCo's contact "
           "constraint leaves out the velocity-product term (Omega z x v for rolling on a turning "
