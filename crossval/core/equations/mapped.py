@@ -114,6 +114,7 @@ class Shared:
     same MuJoCo states bit for bit) are taken from it."""
 
     def __init__(self):
+        #: per kind, each block's rows (their bits, :func:`_bits`) and results
         self.blocks: dict[str, list[tuple[np.ndarray, tuple]]] = {}
 
 
@@ -123,13 +124,13 @@ def lookup(shared: Shared | None, kind: str, rows: np.ndarray, compute, empty: t
     K = len(rows)
     todo = np.ones(K, bool)
     out = tuple(np.empty((K,) + e.shape[1:], e.dtype) for e in empty)
+    words = _bits(rows)                 # bit for bit: -0.0 is not 0.0
     for known, results in (shared.blocks.get(kind, []) if shared is not None else []):
         n = min(len(known), K)
-        if n == 0 or known.shape[1] != rows.shape[1]:
+        if n == 0 or known.shape[1] != words.shape[1]:
             continue
-        open_rows = np.flatnonzero(todo[:n])
-        same = _bits(known[open_rows]) == _bits(rows[open_rows])     # bit for bit: -0.0 is not 0.0
-        hit = open_rows[np.all(same, axis=1)]
+        same = np.all(known[:n] == words[:n], axis=1) & todo[:n]
+        hit = np.flatnonzero(same)
         for o, r in zip(out, results):
             o[hit] = r[hit]
         todo[hit] = False
@@ -140,14 +141,16 @@ def lookup(shared: Shared | None, kind: str, rows: np.ndarray, compute, empty: t
         for o, r in zip(out, compute(index)):
             o[index] = r
     if shared is not None:
-        shared.blocks.setdefault(kind, []).append((rows, out))
+        shared.blocks.setdefault(kind, []).append((words, out))
     return out
 
 
 def _bits(a: np.ndarray) -> np.ndarray:
-    """The bytes of each row of ``a`` (2-D), for comparisons bit for bit."""
+    """The bits of each row of ``a`` (2-D) as unsigned words (8-byte words for float64 rows),
+    for comparisons bit for bit."""
     a = np.ascontiguousarray(a)
-    return a.view(np.uint8).reshape(len(a), -1)
+    word = np.uint64 if a.dtype.itemsize == 8 else np.uint8
+    return a.view(word).reshape(len(a), -1)
 
 
 class Terms:

@@ -176,6 +176,9 @@ class TwinProbe:
         if self.twin.jacobian_many is not None:
             return shaped(self.twin.jacobian_many(T, X, TAU), (K, nv, n),
                            f"{self.twin.path}: jacobian_many")
+        if self.twin.constant_jacobian:
+            J = shaped(self.twin.jacobian, (nv, n), f"{self.twin.path}: jacobian")
+            return np.broadcast_to(J, (K, nv, n))
         if self.twin.jacobian is not None:
             out = np.empty((K, nv, n))
             for k in range(K):
@@ -238,6 +241,9 @@ class TwinProbe:
             a0 = shaped(self.twin.drift_many(T, X, TAU, XDOT), (K, nv),
                          f"{self.twin.path}: drift_many")
             return a0, np.zeros((K, nv)), np.zeros(K)
+        if self.twin.constant_drift:
+            a0 = shaped(self.twin.drift, (nv,), f"{self.twin.path}: drift")
+            return np.broadcast_to(a0, (K, nv)), np.zeros((K, nv)), np.zeros(K)
         if self.twin.drift is not None:
             a0 = np.empty((K, nv))
             for k in range(K):

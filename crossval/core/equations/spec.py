@@ -65,14 +65,18 @@ class TwinMap:
     put : callable
         ``put(model, data, t, x, tau)`` sets ``qpos``, ``qvel``, ``ctrl`` (and ``time``) of
         ``data`` at the analytic state: the system's own state map.
-    jacobian : callable, optional
+    jacobian : callable or array, optional
         ``jacobian(t, x, tau) -> J`` (nv, n_speeds): the map's derivative of ``qvel`` in the
         model's independent speeds, where the system has it in closed form; by default it
         is taken from ``put`` (central differences, exact for a map affine in the speeds).
-    drift : callable, optional
+        An array: the same J at every state (a map linear in the speeds with constant
+        coefficients; the check tests ``qvel = J u + qvel(0)`` at every 20th state).
+    drift : callable or array, optional
         ``drift(t, x, tau, xdot) -> a0`` (nv,): ``d qvel/dt`` along the model's flow with
         the speeds held (J'u plus the rheonomic terms), in closed form; by default by
-        central differences of ``put`` along the flow, with a stated error bound.
+        central differences of ``put`` along the flow, with a stated error bound. An array:
+        the same a0 at every state (zero for a constant J), compared with the differences
+        like a function.
     kinematic_tolerance : Tolerance
         The largest constraint velocity (m/s or rad/s) MuJoCo's constraints may show at the
         model's velocities, with its reason (rounding for an exact realization; the
@@ -106,8 +110,8 @@ class TwinMap:
     twin: str
     path: Path
     put: Callable[..., None]
-    jacobian: Callable[..., np.ndarray] | None = None
-    drift: Callable[..., np.ndarray] | None = None
+    jacobian: Callable[..., np.ndarray] | np.ndarray | None = None
+    drift: Callable[..., np.ndarray] | np.ndarray | None = None
     kinematic_tolerance: Tolerance = Tolerance(
         1e-12, "rounding: the map's velocities satisfy an exactly realized constraint to "
                "double precision (1e-16 relative of speeds of order 1-10 m/s), with a margin")
@@ -123,6 +127,23 @@ class TwinMap:
             if getattr(self, many) is not None and getattr(self, one) is None:
                 raise ValueError(f"{self.twin}: {many} without {one} (the one-state form it "
                                  "is checked against)")
+            value = getattr(self, one)
+            if value is not None and not callable(value):
+                if getattr(self, many) is not None:
+                    raise ValueError(f"{self.twin}: {many} beside a constant {one}")
+                constant = np.array(value, float)
+                constant.setflags(write=False)
+                object.__setattr__(self, one, constant)
+
+    @property
+    def constant_jacobian(self) -> bool:
+        """Whether ``jacobian`` is one array for every state."""
+        return self.jacobian is not None and not callable(self.jacobian)
+
+    @property
+    def constant_drift(self) -> bool:
+        """Whether ``drift`` is one array for every state."""
+        return self.drift is not None and not callable(self.drift)
 
 
 @dataclass(frozen=True)

@@ -136,8 +136,7 @@ def _twin_maps(form, paths) -> tuple[TwinMap, ...]:
         S_rows = tuple(map(tuple, S.tolist()))
         out.append(TwinMap(f"mujoco_{sim.layout.kind}", path, partial(_put, sim, S_rows),
                            put_many=partial(_put_many, sim, S_rows),
-                           jacobian=lambda t, x, tau, J=J: J,
-                           drift=lambda t, x, tau, xdot, z=zero: z))
+                           jacobian=J, drift=zero))           # a linear map: constant
     return tuple(out)
 
 
