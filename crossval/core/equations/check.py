@@ -27,7 +27,7 @@ import numpy as np
 from ..errors import SimulationError
 from .attribution import Attributor, expected_match
 from . import many
-from .kinematics import KinematicProbe, KinematicState, kinematic_records
+from .kinematics import KinematicProbe, KinematicState, kinematic_records, summarise
 from .mapped import Shared
 from .probe import TwinProbe
 from .records import EquationReport, EquationRecord
@@ -67,10 +67,12 @@ def _along(model: EquationModel, refs: Mapping[str, Any], n: int) -> list[Sample
 
 @dataclass
 class Evaluated:
-    """One (model, twin)'s states over a run of consecutive samples: the split residuals and
-    the kinematic states, and the time they took [s]."""
+    """One (model, twin)'s states over a run of consecutive samples: the split residuals, the
+    constraints' largest velocities over the run (:func:`.kinematics.summarise`), the states
+    whose map was checked, and the time they took [s]."""
 
     parts: Parts
+    constraints: dict[str, tuple[float, ...]]
     kinematic: list[KinematicState]
     wall_s: float
 
@@ -102,9 +104,8 @@ def evaluate_pair(model: EquationModel, twin, samples: list[Sample], offset: int
                             np.array([f[3] for f in found], float),
                             4 + len(model.inputs)) if chosen else []
     maps = {n: (f[0], f[1], f[2], m) for n, f, m in zip(checked, found, forms)}
-    kstates = [KinematicState(c, *maps.get(n, ({}, 1.0, 0.0, {})))
-               for n, c in enumerate(constraints)]
-    return Evaluated(parts, kstates, time.perf_counter() - start)
+    kstates = [KinematicState(*maps[n]) for n in checked]
+    return Evaluated(parts, summarise(constraints), kstates, time.perf_counter() - start)
 
 
 #: this process's probes, by (model, twin) object identity (each holds its compiled model and
@@ -146,11 +147,12 @@ def judge_pair(system: str, spec: EquationSpec, model: EquationModel, twin,
     start = time.perf_counter()
     parts = concatenate([c.parts for c in runs])
     kstates = [k for c in runs for k in c.kinematic]
+    constraints = [c.constraints for c in runs]
     records = Attributor(system, model, twin.twin, spec.tolerance, _Naming(model, twin)).dynamics(
         parts, 0.0)
     wall = sum(c.wall_s for c in runs) + time.perf_counter() - start
     records = [replace(r, wall_s=wall) for r in records]
-    records += kinematic_records(system, model, twin, kstates, wall)
+    records += kinematic_records(system, model, twin, constraints, kstates, wall)
     if model.expected is not None:
         records = expected_match(model, records)
     return records

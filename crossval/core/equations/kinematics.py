@@ -46,11 +46,9 @@ _EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
 
 
 class KinematicState(NamedTuple):
-    """One state's constraint velocities and map residuals, by name (m/s or rad/s), and its
-    many-state forms' differences from the one-state forms (relative, :mod:`.many`); a tuple:
-    one is made per state."""
+    """One checked state's map residuals, by name (m/s or rad/s), and its many-state forms'
+    differences from the one-state forms (relative, :mod:`.many`)."""
 
-    constraints: dict[str, tuple[float, float]]
     map_residuals: dict[str, float]
     map_scale: float
     map_bound: float
@@ -225,17 +223,34 @@ MAP_TOLERANCE = (1e-10, "the tenth-order difference of qpos along the flow is ex
                         "flipped sign) is off by order 1")
 
 
-def kinematic_records(system: str, model, twin, states: list[KinematicState], wall_s: float):
-    """The two kinematics records of one (model, twin): MuJoCo's constraints, the state map."""
+def summarise(states: list[dict[str, tuple[float, float]]]) -> dict[str, tuple[float, ...]]:
+    """Per constraint over the states that have it (each state's ``{name: (velocity,
+    allowance)}``): the largest velocity beyond its allowance, the largest velocity and the
+    largest allowance (NaN stays NaN)."""
+    rows: dict[str, list] = {}
+    for state in states:
+        for name, pair in state.items():
+            rows.setdefault(name, []).append(pair)
+    out = {}
+    for name, pairs in rows.items():
+        a = np.array(pairs, float)
+        out[name] = (float(np.max(np.maximum(0.0, a[:, 0] - a[:, 1]))), float(np.max(a[:, 0])),
+                     float(np.max(a[:, 1])))
+    return out
+
+
+def kinematic_records(system: str, model, twin, runs: list[dict[str, tuple[float, ...]]],
+                      states: list[KinematicState], wall_s: float):
+    """The two kinematics records of one (model, twin): MuJoCo's constraints (``runs``: each
+    run of samples' :func:`summarise`), the state map (``states``: the checked states)."""
     from .records import EquationRecord, EquationTerm
 
     tol = twin.kinematic_tolerance
-    names = sorted({k for s in states for k in s.constraints})
+    names = sorted({k for run in runs for k in run})
     terms = []
     for name in names:
-        pairs = np.array([s.constraints[name] for s in states if name in s.constraints], float)
-        v = float(np.max(np.maximum(0.0, pairs[:, 0] - pairs[:, 1])))     # NaN stays NaN
-        raw, allow = float(np.max(pairs[:, 0])), float(np.max(pairs[:, 1]))
+        got = np.array([run[name] for run in runs if name in run], float)
+        v, raw, allow = (float(np.max(got[:, i])) for i in range(3))        # NaN stays NaN
         depth = (f"; {raw:.3g} before the contact depth's allowance (up to {allow:.3g})"
                  if allow > 0.0 else "")
         flagged = not v <= tol.limit
