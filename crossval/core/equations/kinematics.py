@@ -77,7 +77,9 @@ class KinematicProbe:
         #: each geom's family name (:func:`_family`), looked up once
         self._families = [_family(_name(self.m, mujoco.mjtObj.mjOBJ_GEOM, g, "geom"))
                           for g in range(self.m.ngeom)]
-        self._jp, self._jr = np.zeros((3, self.m.nv)), np.zeros((3, self.m.nv))
+        self._jacs = [(np.zeros((3, self.m.nv)), np.zeros((3, self.m.nv))) for _ in range(2)]
+        #: each geom pair's record key (:meth:`_rolling_contacts`), made once
+        self._keys: dict[tuple[int, int], str] = {}
         self._equalities = bool(self.m.neq)
         self.devices = []
         for name in twin.devices:
@@ -111,24 +113,27 @@ class KinematicProbe:
 
         def add(key, v, allowance):
             old = out.get(key, (0.0, 0.0))
-            out[key] = (max(old[0], v), max(old[1], allowance))
+            out[key] = (_larger(old[0], v), _larger(old[1], allowance))
         if self._equalities:
             for row in np.flatnonzero(d.efc_type[:d.nefc] == _EQUALITY):
                 name = _name(m, mujoco.mjtObj.mjOBJ_EQUALITY, int(d.efc_id[row]), "#")
                 add("equality " + name, abs(float(d.efc_vel[row])), 0.0)
-        offset = self.probe.twin.contact_offset
-        con = d.contact
-        for i, key in self._rolling_contacts():
-            v, w = self._relative(con.pos[i], con.geom[i])
-            allowance = float(np.linalg.norm(w)) * (abs(float(con.dist[i])) / 2.0 + offset)
-            frame, dim = con.frame[i].reshape(3, 3), int(con.dim[i])
-            rows = np.abs(frame @ v)
-            trans = float(rows.max() if dim > 1 else rows[0])
-            if dim >= 4:
-                trans = max(trans, abs(float(frame[0] @ w)))
-            if dim >= 6:
-                trans = max(trans, float(np.abs(frame[1:] @ w).max()))
-            add(key, trans, allowance)
+        kept = self._rolling_contacts()
+        if kept:
+            offset = self.probe.twin.contact_offset
+            con = d.contact                   # each field read once: a view per access
+            pos, geom, dist, frames, dims = con.pos, con.geom, con.dist, con.frame, con.dim
+            for i, key in kept:
+                v, w = self._relative(pos[i], geom[i])
+                allowance = float(np.sqrt(w @ w)) * (abs(float(dist[i])) / 2.0 + offset)
+                frame, dim = frames[i].reshape(3, 3), int(dims[i])
+                rows = np.abs(frame @ v)
+                trans = float(rows.max() if dim > 1 else rows[0])
+                if dim >= 4:
+                    trans = _larger(trans, abs(float(frame[0] @ w)))
+                if dim >= 6:
+                    trans = _larger(trans, float(np.abs(frame[1:] @ w).max()))
+                add(key, trans, allowance)
         for name, i in self.devices:
             add(f"device {name}", abs(float(d.actuator_velocity[i])), 0.0)
         return out
@@ -140,30 +145,34 @@ class KinematicProbe:
         both capsules); each nearer than ``contact_distance`` or penetrating."""
         d = self.d
         if not d.ncon:
-            return
+            return ()
         limit = self.probe.twin.contact_distance
         dist, geoms = d.contact.dist, d.contact.geom
+        near = np.flatnonzero(~(dist > limit))
+        if not len(near):
+            return ()
         groups: dict[str, list] = {}
-        for i in np.flatnonzero(~(dist > limit)):
-            g1, g2 = self._families[geoms[i, 0]], self._families[geoms[i, 1]]
-            groups.setdefault(f"contact {g1}/{g2}", []).append(int(i))
+        keys = self._keys
+        for i, (g1, g2) in zip(near.tolist(), geoms[near].tolist()):
+            key = keys.get((g1, g2))
+            if key is None:
+                key = keys[(g1, g2)] = f"contact {self._families[g1]}/{self._families[g2]}"
+            groups.setdefault(key, []).append(i)
+        out = []
         for key, cs in groups.items():
             nearest = min(dist[i] for i in cs)
-            for i in cs:
-                if dist[i] <= nearest + 1e-3 * limit:
-                    yield i, key
+            out += [(i, key) for i in cs if dist[i] <= nearest + 1e-3 * limit]
+        return out
 
     def _relative(self, pos, geoms) -> tuple[np.ndarray, np.ndarray]:
         """Velocity and angular velocity (world) of geom 2's body relative to geom 1's at the
         contact point ``pos``: MuJoCo's contact rows (``mj_jacDifPair``) before the frame."""
         m, d = self.m, self.d
-        jp, jr = self._jp, self._jr
-        v, w = np.zeros(3), np.zeros(3)
-        for sign, g in ((-1.0, geoms[0]), (1.0, geoms[1])):
-            mujoco.mj_jac(m, d, jp, jr, pos, int(m.geom_bodyid[g]))
-            v += sign * (jp @ d.qvel)
-            w += sign * (jr @ d.qvel)
-        return v, w
+        (jp1, jr1), (jp2, jr2) = self._jacs
+        mujoco.mj_jac(m, d, jp1, jr1, pos, int(m.geom_bodyid[geoms[0]]))
+        mujoco.mj_jac(m, d, jp2, jr2, pos, int(m.geom_bodyid[geoms[1]]))
+        q = d.qvel
+        return jp2 @ q - jp1 @ q, jr2 @ q - jr1 @ q
 
     def state_maps(self, samples: list[Sample], candidates: list
                    ) -> list[tuple[dict[str, float], float, float, float]]:
@@ -207,6 +216,13 @@ def _largest(v: np.ndarray) -> np.ndarray:
 
 #: the name of the map check of a closed-form velocity-product term (where a system gives one)
 DRIFT_CHECK = "closed-form J'u matches the map's differences"
+
+
+def _larger(a: float, b: float) -> float:
+    """The larger of two velocities; NaN wins (Python's ``max`` would drop it)."""
+    if a != a or b != b:
+        return float("nan")
+    return a if a >= b else b
 
 
 def _family(geom: str) -> str:
