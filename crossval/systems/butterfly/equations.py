@@ -168,6 +168,13 @@ class _Layout:
         return out
 
 
+def _distinct(f, beta: np.ndarray) -> np.ndarray:
+    """``f(beta)`` of an elementwise ``f`` (the outline's Fourier sums), evaluated once per
+    distinct value: a sample and the states derived from it share their beta."""
+    values, inverse = np.unique(beta, return_inverse=True)
+    return np.asarray(f(values))[inverse.ravel()]
+
+
 class _Reduced:
     """Model 1's map (ball on the exact centre path, spinning by the rolling rule ``variant``)."""
 
@@ -214,12 +221,12 @@ class _Reduced:
         J4 = np.zeros((len(X), 4, 2))
         J4[:, 0, 0] = J4[:, 3, 0] = 1.0
         J4[:, 1, 0], J4[:, 1, 1], J4[:, 2, 0], J4[:, 2, 1] = o[:, 6], o[:, 7], o[:, 8], o[:, 9]
-        J4[:, 3, 1] = self.k(X[:, 1])
+        J4[:, 3, 1] = _distinct(self.k, X[:, 1])
         return J4, o
 
     def put_many(self, model, T, X, TAU) -> dict:
         J4, o = self._J4_many(X)
-        phi = X[:, 0] + self.arc(X[:, 1]) / self.params.rho
+        phi = X[:, 0] + _distinct(self.arc, X[:, 1]) / self.params.rho
         rates = np.einsum("kij,kj->ki", J4, X[:, 2:4])
         return self.lay.write_many(model, (X[:, 0], o[:, 0], o[:, 1], phi), rates, TAU)
 
@@ -229,7 +236,7 @@ class _Reduced:
     def drift_many(self, T, X, TAU, XDOT) -> np.ndarray:
         o = self._out_rows(*X[:, :4].T, *self.pv)
         rows = np.column_stack([np.zeros(len(X)), o[:, 4], o[:, 5],
-                                self.dk(X[:, 1]) * X[:, 3] ** 2])
+                                _distinct(self.dk, X[:, 1]) * X[:, 3] ** 2])
         return self.lay.spread_many(rows)
 
 
