@@ -174,10 +174,13 @@ def test_a_draw_many_that_differs_from_draw_is_refused(fault, message):
         _records(_Edited(get_system("shell_pendulum"), plant), states=10)
 
 
-def test_the_shells_draw_many_gives_draws_states_bit_for_bit():
-    system = get_system("shell_pendulum")
+@pytest.mark.parametrize("name", ["shell_pendulum", "butterfly"])
+def test_the_bundled_draw_many_gives_draws_states_bit_for_bit(name):
+    system = get_system(name)
     paths, params = load(system)
-    for model in system.equations(params, paths, {}).models[:6]:
+    models = system.equations(params, paths, {}).models
+    assert all(m.draw_many is not None for m in models)
+    for model in models[:6]:
         many = model.draw_many(np.random.default_rng(11), 1000)
         rng = np.random.default_rng(11)
         for s in many:

@@ -83,6 +83,39 @@ def _reduced_draw(rng):
     return Sample(0.0, x, tau)
 
 
+def _uniforms(rng: np.random.Generator, n: int) -> np.ndarray:
+    """``n`` successive :func:`_draw` at once: the same five uniform numbers per state, in
+    order (the same states bit for bit): columns theta, beta, theta', beta', tau."""
+    high = np.array([np.pi, np.pi, RATE, RATE, TORQUE])
+    return rng.uniform(-high, high, (n, 5))
+
+
+def _reduced_draw_many(rng, n: int) -> list[Sample]:
+    u = _uniforms(rng, n)
+    return [Sample(0.0, u[k, :4].copy(), u[k, 4:].copy()) for k in range(n)]
+
+
+def _excess_draw_many(params, rng, n: int) -> list[Sample]:
+    """:func:`_excess_draw` ``n`` times: :func:`analytic.butterfly.excess.consistent_state`'s
+    arithmetic, its Fourier sum over all betas at once and its 3x3 solves batched (the same
+    values bit for bit: each element and each solve as alone)."""
+    u = _uniforms(rng, n)
+    fG, _, fP = excess.compiled()
+    pv = params.vector()
+    theta, beta = u[:, 0], u[:, 1]
+    phi = theta + params.outline.centre_path_arc_length(beta) / params.rho
+    X = np.zeros((n, 10))
+    X[:, 0], X[:, 3], X[:, 4], X[:, 5], X[:, 9] = theta, phi, beta, u[:, 2], u[:, 3]
+    G = np.empty((n, 3, 5))
+    rhs = np.empty((n, 3))
+    for k in range(n):
+        X[k, 1], X[k, 2], _, _ = fP(theta[k], beta[k], *pv)
+        G[k] = np.array(fG(*X[k], *pv)).reshape(3, 5)
+        rhs[k] = -G[k][:, [0, 4]] @ u[k, 2:4]
+    X[:, 6:9] = np.linalg.solve(G[:, :, 1:4], rhs[:, :, None])[:, :, 0]
+    return [Sample(0.0, X[k], u[k, 4:].copy()) for k in range(n)]
+
+
 def _excess_draw(params, rng):
     x, tau = _draw(rng)
     return Sample(0.0, excess.consistent_state(params, *x), tau)
@@ -359,7 +392,8 @@ def spec(params, paths, references) -> EquationSpec:
             partial(_along, np.asarray), mass_matrix=partial(_reduced_mass, m, pv),
             expected=expected, description=f"model 1, {variant} rolling rule",
             equation_notes=notes, mass_matrix_many=partial(_reduced_mass_many, as_rows(m), pv),
-            rhs_many=partial(_rhs_many, rows.model1_rows(variant), p)))
+            rhs_many=partial(_rhs_many, rows.model1_rows(variant), p),
+            draw_many=_reduced_draw_many))
     ex = _Excess(layout, params)
     rhs, p = generated.python_rhs("model2"), excess.parameter_vector(params, BAUMGARTE)
     models.append(EquationModel(
@@ -369,5 +403,6 @@ def spec(params, paths, references) -> EquationSpec:
         mass_matrix=partial(_excess_mass, ex, params), with_speeds=partial(_excess_rates, params),
         description="model 2, excess coordinates with multipliers", equation_notes=notes,
         with_speeds_many=ex.with_speeds_many, rhs_many=partial(_rhs_many, rows.model2_rows(), p),
+        draw_many=partial(_excess_draw_many, params),
         mass_matrix_many=partial(_excess_mass_many, ex, params)))
     return EquationSpec(tuple(models), BOX)
