@@ -24,9 +24,11 @@ from __future__ import annotations
 from functools import partial
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from .core.equations import EquationModel, EquationSpec, Sample, TwinMap, evenly
+from .core.equations.mapped import NAMES
 from .core.errors import ModelError
 from .core.mjcf import load_model
 
@@ -85,11 +87,20 @@ def _put(system, p, actuators, columns, model, data, t, x, tau) -> None:
     data.ctrl[actuators] = tau[columns]
 
 
-def _put_many(system, p, actuators, columns, model, T, X, TAU) -> dict:
+def _put_many(system, p, actuators, columns, path, sizes, model, T, X, TAU) -> dict:
+    """``to_mujoco_many``'s fields, each checked (a one-line error naming the field), with the
+    driven actuators' controls written as ``_put`` writes them."""
     fields = dict(system.to_mujoco_many(model, T, X, TAU, p))
+    for name, value in fields.items():
+        want = (len(T),) if name == "time" else (len(T), sizes.get(name, -1))
+        if name != "time" and name not in sizes:
+            raise ModelError(path, f"{system.name}: to_mujoco_many returned {name!r}, not an "
+                             f"MjData field the map may write ({', '.join(sorted(sizes))})")
+        if np.shape(value) != want:
+            raise ModelError(path, f"{system.name}: to_mujoco_many returned {name} of shape "
+                             f"{np.shape(value)}, expected {want}")
     ctrl = np.array(fields.get("ctrl", np.zeros((len(T), model.nu))), float)
-    if ctrl.shape == (len(T), model.nu):          # else the check names the wrong shape
-        ctrl[:, actuators] = TAU[:, columns]
+    ctrl[:, actuators] = TAU[:, columns]
     fields["ctrl"] = ctrl
     return fields
 
@@ -171,7 +182,9 @@ def spec(system, params, mjcfs, refs) -> EquationSpec | None:
                  if system.state_map_drift is not None else None)
         many = {}
         if system.to_mujoco_many is not None:
-            many["put_many"] = partial(_put_many, system, p, acts, driven)
+            blank = mujoco.MjData(m)
+            sizes = {k: int(np.size(getattr(blank, k))) for k in NAMES}
+            many["put_many"] = partial(_put_many, system, p, acts, driven, Path(path), sizes)
         if system.state_map_jacobian_many is not None:
             many["jacobian_many"] = partial(_jacobian_many, system, p, m, Path(path))
         if system.state_map_drift_many is not None:

@@ -153,7 +153,8 @@ def test_registry_and_contract(result):
 
 def test_analytic_side_is_pure_physics():
     """analytic/butterfly imports only numpy, scipy, sympy, the standard library and analytic itself."""
-    allowed = {"numpy", "scipy", "sympy", "math", "functools", "dataclasses", "__future__", "analytic"}
+    allowed = {"numpy", "scipy", "sympy", "math", "functools", "dataclasses", "typing", "__future__",
+               "analytic"}
     for f in sorted((Path(__file__).resolve().parents[1] / "analytic" / "butterfly").glob("*.py")):
         for node in ast.walk(ast.parse(f.read_text())):
             if isinstance(node, ast.Import):

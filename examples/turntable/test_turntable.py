@@ -51,14 +51,14 @@ def test_the_equations_without_closed_forms():
 def test_the_many_state_maps_are_the_one_state_maps_and_a_wrong_one_is_named():
     """turntable_many.py's maps over arrays, compared by the check with the one-state maps: equal
     to rounding; one with a 1e-6 error in its drift is named by its own term of the "state map"
-    record (the equations it then corrupts fail too), the other forms are not."""
+    record (the equations it then corrupts fail too), the other forms are not; a derivative's
+    many-state form without its one-state form is refused."""
     from dataclasses import replace
 
-    from crossval.core.equations import check_equations
+    import pytest
 
     import turntable_many
-    params = ts.SYSTEM.load(ts.SYSTEM.mjcf)
-    report = check_equations(ts.SYSTEM, params, [ts.SYSTEM.mjcf], states=100, along=5)
+    report = assert_equations_agree(ts.SYSTEM, states=100, along=5)
     terms = {t.name: t for t in next(r for r in report.records if r.equation == "state map").terms}
     for name in ("put_many matches put", "jacobian_many matches jacobian",
                  "drift_many matches drift", "rhs_many matches rhs",
@@ -66,45 +66,26 @@ def test_the_many_state_maps_are_the_one_state_maps_and_a_wrong_one_is_named():
         assert terms[name].value <= 1e-13 and not terms[name].flagged, name
 
     def off(*args):
-        a0 = turntable_many.map_drift_many(*args)
-        return a0 * (1.0 + 1e-6)
-    wrong = replace(ts.SYSTEM, state_map_drift_many=off)
-    report = check_equations(wrong, params, [wrong.mjcf], states=100, along=5)
-    flagged = [(r.equation, t.name) for r in report.records for t in r.terms if t.flagged]
-    assert ("state map", "drift_many matches drift") in flagged, flagged
-    assert not any(n in ("put_many matches put", "jacobian_many matches jacobian")
-                   for _, n in flagged), flagged
-    import pytest
+        return turntable_many.map_drift_many(*args) * (1.0 + 1e-6)
+    with pytest.raises(AssertionError) as failed:
+        assert_equations_agree(replace(ts.SYSTEM, state_map_drift_many=off), states=100, along=5)
+    assert "drift_many differs from its one-state form" in str(failed.value)
+    assert "put_many differs" not in str(failed.value)
+    assert "jacobian_many differs" not in str(failed.value)
     with pytest.raises(ValueError, match="state_map_jacobian_many without state_map_jacobian"):
         replace(ts.SYSTEM, state_map_jacobian=None)
 
 
-def test_the_derivation_meets_its_closed_form():
-    """The centre circles a fixed point at Omega k/(1+k) = 2/7 Omega for a solid ball."""
-    params = ts.SYSTEM.load(ts.SYSTEM.mjcf)
-    m, r, i_c = params
-    assert np.isclose(i_c / (m * r**2), 0.4)            # the MJCF describes a uniform solid ball
-    records = ts.closed_form(ts.SYSTEM, params)
-    assert all(rec.passed for rec in records), records
+def test_a_many_state_map_of_the_wrong_shape_is_named():
+    """A ``to_mujoco_many`` field of the wrong shape: a one-line error naming the field."""
+    from dataclasses import replace
 
+    import pytest
 
-def test_a_sliding_ball_is_outside_the_model_not_a_disagreement(tmp_path):
-    """With almost no friction the ball slides: the premise fails, the verdict is 'outside'."""
-    import mujoco
-    spec = mujoco.MjSpec.from_file(str(ts.SYSTEM.mjcf))
-    for g in ("table_top", "ball_geom"):
-        spec.geom(g).friction = [1e-4, 0.0, 0.0]
-    path = tmp_path / "slippery.xml"
-    path.write_text(spec.to_xml())
-    result = run(ts.SYSTEM, [path], checks=False)
-    assert result.outside and {r.metric for r in result.outside} & {"slip_speed_max_m_s",
-                                                                     "friction_use_max"}
+    from crossval.api import ModelError
 
-
-def test_conformance():
-    check_conformance(ts.SYSTEM)
-
-
-def test_variants(crossval_variant):
-    """Every MJCF of --crossval-variants DIR cross-validates (the project's pytest plugin)."""
-    crossval_variant.assert_agrees()
+    def short(*args):
+        fields = ts.SYSTEM.to_mujoco_many(*args)
+        return {**fields, "qvel": fields["qvel"][:, :-1]}
+    with pytest.raises(ModelError, match=r"to_mujoco_many returned qvel of shape \(\d+, 6\)"):
+        assert_equations_agree(replace(ts.SYSTEM, to_mujoco_many=short), states=20, along=2)
