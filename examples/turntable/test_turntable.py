@@ -48,6 +48,37 @@ def test_the_equations_without_closed_forms():
             assert 0.0 < r.bound and r.tolerance == max(1e-12, 10 * r.bound) <= 1e-10
 
 
+def test_the_derivation_meets_its_closed_form():
+    """The centre circles a fixed point at Omega k/(1+k) = 2/7 Omega for a solid ball."""
+    params = ts.SYSTEM.load(ts.SYSTEM.mjcf)
+    m, r, i_c = params
+    assert np.isclose(i_c / (m * r**2), 0.4)            # the MJCF describes a uniform solid ball
+    records = ts.closed_form(ts.SYSTEM, params)
+    assert all(rec.passed for rec in records), records
+
+
+def test_a_sliding_ball_is_outside_the_model_not_a_disagreement(tmp_path):
+    """With almost no friction the ball slides: the premise fails, the verdict is 'outside'."""
+    import mujoco
+    spec = mujoco.MjSpec.from_file(str(ts.SYSTEM.mjcf))
+    for g in ("table_top", "ball_geom"):
+        spec.geom(g).friction = [1e-4, 0.0, 0.0]
+    path = tmp_path / "slippery.xml"
+    path.write_text(spec.to_xml())
+    result = run(ts.SYSTEM, [path], checks=False)
+    assert result.outside and {r.metric for r in result.outside} & {"slip_speed_max_m_s",
+                                                                     "friction_use_max"}
+
+
+def test_conformance():
+    check_conformance(ts.SYSTEM)
+
+
+def test_variants(crossval_variant):
+    """Every MJCF of --crossval-variants DIR cross-validates (the project's pytest plugin)."""
+    crossval_variant.assert_agrees()
+
+
 def test_the_many_state_maps_are_the_one_state_maps_and_a_wrong_one_is_named():
     """turntable_many.py's maps over arrays, compared by the check with the one-state maps: equal
     to rounding; one with a 1e-6 error in its drift is named by its own term of the "state map"
