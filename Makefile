@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml setup.py
 	touch $(STAMP)
 
 # the project's own bytecode cache, compiled where a file changed: Python writes it on import
-# too, except where PYTHONDONTWRITEBYTECODE is set (as on CI machines), where every process
+# too, except where PYTHONDONTWRITEBYTECODE is set (as on this machine), where every process
 # (each CLI run of the tests) would otherwise compile every module again
 bytecode: $(STAMP)
 	$(PY) -m compileall -q crossval analytic examples
