@@ -19,7 +19,7 @@ from analytic.zoh import IntegrationError, integrate_held
 
 from .core.contract import Scenario
 from .core.errors import SimulationError
-from .core.metrics import max_abs
+from .core.metrics import max_abs, motion
 from .core.mjcf import check_data, load_model
 from .core.signals import steps_per_period
 from .core.studies import convergence_study
@@ -52,16 +52,9 @@ def _max_abs(ref, cand, obs, runs):
 
 
 def _motion(ref, obs, runs) -> float:
-    """How far the reference's observable moves from its first value (the metric's norm): the
-    error of a candidate that stayed where it started, which a tolerance must be below to mean
-    anything; infinite for an observable that never moves (a residual that should stay 0)."""
-    values = np.asarray(runs[ref][obs], float)
-    d = values - values[:1]
-    if d.ndim > 1:
-        d = np.linalg.norm(d.reshape(len(d), -1), axis=1)
-    d = d[np.isfinite(d)]                    # a non-finite sample is judged by the metric itself
-    moved = float(np.max(np.abs(d), initial=0.0))
-    return moved if moved > 0.0 else float("inf")
+    """How far the reference's observable moves from its first value (the metric's norm):
+    :func:`crossval.core.metrics.motion`."""
+    return motion(runs[ref][obs])
 
 
 def _premise(fn, label, runs):

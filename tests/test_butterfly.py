@@ -604,6 +604,27 @@ def _judged(result, scenario, runs):
             harness.judge_all(SYSTEM, scenario, cs, runs)}
 
 
+#: judged "max" records whose quantity should stay zero (no motion to compare a tolerance with)
+_STAYS_ZERO = {"constraint_drift_max_abs_m"}
+
+
+def test_every_judged_max_record_is_held_against_what_it_bounds(result):
+    """Each judged "max" comparison carries the magnitude of the quantity it bounds (the
+    reference's motion; 1 for a relative error), far above its tolerance; the same record with
+    a tolerance at that magnitude fails, saying so."""
+    for scenario in SCENARIOS:
+        res = result.scenarios[scenario]
+        for c in SYSTEM.comparisons(result.params, res.scenario, res.runs):
+            if c.tolerance.limit is None or c.tolerance.bound != "max" or c.metric in _STAYS_ZERO:
+                continue
+            assert c.scale is not None, (scenario, c.reference, c.candidate, c.metric)
+            scale = c.scale(res.runs)
+            assert np.isfinite(scale) and scale > 10 * c.tolerance.limit, (scenario, c.metric, scale)
+            loose = dataclasses.replace(c, tolerance=dataclasses.replace(c.tolerance, limit=scale))
+            (rec,) = harness.judge_all(SYSTEM, scenario, [loose], res.runs)
+            assert not rec.passed and "not below the quantity it bounds" in rec.note
+
+
 def test_window_length_is_judged(result):
     """The window cannot shrink silently: window_end_s is a judged lower bound."""
     full = {s: _records(result, s)[("model1", "mujoco", "window_end_s")] for s in SCENARIOS}

@@ -48,6 +48,22 @@ def peak_abs(traj: Trajectory, name: str, window: slice | None = None) -> float:
     return float(np.max(np.abs(x if window is None else x[window])))
 
 
+def motion(values, norm: str = "max") -> float:
+    """How far a sampled observable moves from its first value: the error of a candidate that
+    stayed where it started, which a ``"max"`` tolerance must be below to mean anything
+    (:attr:`~crossval.core.contract.Comparison.scale`). ``values`` (n,) or (n, k) (rows: the
+    vector's norm); ``norm`` ``"max"`` (largest) or ``"rms"``. Non-finite samples are left out;
+    infinite for an observable that never moves (a residual that should stay 0)."""
+    v = np.asarray(values, float)
+    d = v - v[:1]
+    if d.ndim > 1:
+        d = np.linalg.norm(d.reshape(len(d), -1), axis=1)
+    d = np.abs(d[np.isfinite(d)])
+    moved = (float(np.max(d, initial=0.0)) if norm == "max"
+             else float(np.sqrt(np.mean(d ** 2))) if d.size else 0.0)
+    return moved if moved > 0.0 else float("inf")
+
+
 def observed_order(steps, errors) -> float:
     """Least-squares slope of ``log(error)`` against ``log(step)``."""
     return float(np.polyfit(np.log(np.asarray(steps, float)), np.log(np.asarray(errors, float)), 1)[0])

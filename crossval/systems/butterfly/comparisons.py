@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from crossval.core.contract import Comparison
+from crossval.core.metrics import motion
 from crossval.core.records import Tolerance
 
 from . import scenarios as S
@@ -46,9 +47,13 @@ class _Records:
     def __init__(self):
         self.out: list[Comparison] = []
 
-    def add(self, ref, cand, metric, value, tol: Tolerance, premise: bool = False):
+    def add(self, ref, cand, metric, value, tol: Tolerance, premise: bool = False,
+            scale: float | None = None):
+        """``scale``: the magnitude of what a ``"max"`` tolerance bounds (:func:`motion` of the
+        reference's observable): a tolerance not below it fails, saying so."""
         value = float(value)
-        self.out.append(Comparison(ref, cand, metric, lambda runs, v=value: v, tol, premise=premise))
+        self.out.append(Comparison(ref, cand, metric, lambda runs, v=value: v, tol, premise=premise,
+                                   scale=None if scale is None else (lambda runs, s=float(scale): s)))
 
 
 def _within(tol: Tolerance, note: str) -> Tolerance:
@@ -79,22 +84,26 @@ def _agreement(rec, params, scenario, runs, ev: Events):
     o, n, w = params.outline, ev.n, ev.window
     m1, mj = runs["model1"], runs["mujoco"]
     note = f"window 0-{ev.t_window:.3f} s (rolling holds on both sides)"
-    e_pos = np.linalg.norm(_cut(mj, "ball_xz", n) - _cut(m1, "ball_xz", n), axis=1)
+    xz1, theta1 = _cut(m1, "ball_xz", n), _cut(m1, "theta", n)
+    e_pos = np.linalg.norm(_cut(mj, "ball_xz", n) - xz1, axis=1)
     rec.add("model1", "mujoco", "ball_position_max_abs_m", e_pos[w].max(),
-            _within(S.POSITION if scenario.keeps_contact else S.POSITION_LATE, note))
+            _within(S.POSITION if scenario.keeps_contact else S.POSITION_LATE, note),
+            scale=motion(xz1[w]))
     whole = f"whole run 0-{scenario.t_final:g} s, raw"
     rec.add("model1", "mujoco", "ball_position_whole_run_max_abs_m", e_pos.max(),
             _within(S.POSITION, whole) if scenario.keeps_contact else Tolerance(
                 None, whole + "; the run is designed to lose contact, so past the loss the rolling model "
-                "no longer describes it (the judged figure is the window's)"))
+                "no longer describes it (the judged figure is the window's)"), scale=motion(xz1))
     rec.add("model1", "mujoco", "frame_angle_max_abs_rad",
-            np.abs(_cut(mj, "theta", n) - _cut(m1, "theta", n))[w].max(), _within(S.THETA, note))
+            np.abs(_cut(mj, "theta", n) - theta1)[w].max(), _within(S.THETA, note),
+            scale=motion(theta1[w]))
     ds = o.centre_path_arc_length(_cut(mj, "beta", n)) - o.centre_path_arc_length(_cut(m1, "beta", n))
     rec.add("model1", "mujoco", "outline_position_max_abs_m", np.abs(ds)[w].max(),
             Tolerance(None, "arc length of the ball-centre path; " + note))
-    dspin = (_cut(mj, "spin", n) - _cut(m1, "spin", n))[w]
+    spin1 = _cut(m1, "spin", n)
+    dspin = (_cut(mj, "spin", n) - spin1)[w]
     rec.add("model1", "mujoco", "ball_spin_rms_rad_s", float(np.sqrt(np.mean(dspin**2))),
-            _within(S.SPIN_RMS, note))
+            _within(S.SPIN_RMS, note), scale=motion(spin1[w], "rms"))
     rec.add("model1", "mujoco", "ball_spin_max_abs_rad_s", np.abs(dspin).max(),
             Tolerance(None, "max: single samples at crease bounces; " + note))
 
@@ -108,8 +117,9 @@ def _forces(rec, params, runs, ev: Events):
     far[0] = False
     rel = np.abs(Nm - N1) / N1
     note = f"window 0-{ev.t_window:.3f} s (rolling holds on both sides)"
+    # a relative error: a twin with no force at all would be off by 1
     rec.add("model1", "mujoco", "normal_force_max_rel_ratio", np.nanmax(rel[far]) if far.any() else np.nan,
-            _within(S.FORCE_REL, note))
+            _within(S.FORCE_REL, note), scale=1.0)
     # past the window's vertex-hop end, up to where rolling would still hold: informational only
     past = (T > ev.t_window + 1e-12) & (T <= ev.t_rolling + 1e-12) & (N1_inst > 0.5 * mg) & np.isfinite(Nm)
     rec.add("model1", "mujoco", "normal_force_past_hop_onset_max_rel_ratio",
@@ -151,10 +161,12 @@ def _models(rec, runs, ev: Events):
     n = ev.n
     wm = ev.time <= ev.t_model_end
     m1, m2 = runs["model1"], runs["model2"]
+    xz1, N1 = _cut(m1, "ball_xz", n), _cut(m1, "normal_force", n)
     rec.add("model1", "model2", "ball_position_max_abs_m",
-            np.linalg.norm(_cut(m2, "ball_xz", n) - _cut(m1, "ball_xz", n), axis=1)[wm].max(), S.MODELS_M)
+            np.linalg.norm(_cut(m2, "ball_xz", n) - xz1, axis=1)[wm].max(), S.MODELS_M,
+            scale=motion(xz1[wm]))
     rec.add("model1", "model2", "normal_force_max_abs_N",
-            np.abs(ev.N - _cut(m1, "normal_force", n))[wm].max(), S.MODELS_N)
+            np.abs(ev.N - N1)[wm].max(), S.MODELS_N, scale=motion(N1[wm]))
     rec.add("model2", "model2", "constraint_drift_max_abs_m",
             np.abs(_cut(m2, "constraint_drift", n)[wm, :2]).max(), S.DRIFT)
 
@@ -175,7 +187,8 @@ def _kinematics(rec, params, runs, ev: Events):
     rule_o = thd + o.outline_speed(beta) * beta_dot / params.rho
     spin = _cut(mj, "spin", n)
     rms = lambda x: float(np.sqrt(np.mean(x[w] ** 2)))  # noqa: E731
-    rec.add("rule:centre-path", "mujoco", "spin_rule_rms_rad_s", rms(spin - rule_c), S.RULE)
+    rec.add("rule:centre-path", "mujoco", "spin_rule_rms_rad_s", rms(spin - rule_c), S.RULE,
+            scale=motion(rule_c[w], "rms"))
     rec.add("rule:outline", "mujoco", "spin_rule_rms_rad_s", rms(spin - rule_o), S.WRONG_RULE)
     if "model1:outline-rule" in runs:
         wrong = _cut(runs["model1:outline-rule"], "ball_xz", n)
