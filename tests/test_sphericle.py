@@ -869,3 +869,24 @@ def test_animation_of_the_turning_run(result):
     colour = np.round(np.asarray(spec.options["ghost_rgba"][:3]) * 255)
     ghost = np.abs(rgb.astype(int) - colour).max(-1) <= 3
     assert ghost.sum() > 30 and (ghost & cart).sum() > 10
+
+
+def test_every_judged_max_record_is_held_against_what_it_bounds(result):
+    """Each judged "max" comparison of a position, rate or orientation carries the magnitude of
+    what it bounds (the reference's motion), far above its tolerance; the same record with a
+    tolerance at that magnitude fails, saying so. The energy drifts, which should stay zero,
+    have none."""
+    unscaled = set()
+    for name, res in result.scenarios.items():
+        for c in SYSTEM.comparisons(result.params, res.scenario, res.runs):
+            if c.tolerance.limit is None or c.tolerance.bound != "max":
+                continue
+            if c.scale is None:
+                unscaled.add(c.metric)
+                continue
+            scale = c.scale(res.runs)
+            assert np.isfinite(scale) and scale > 10 * c.tolerance.limit, (name, c.metric, scale)
+            loose = dataclasses.replace(c, tolerance=dataclasses.replace(c.tolerance, limit=scale))
+            (rec,) = harness.judge_all(SYSTEM, name, [loose], res.runs)
+            assert not rec.passed and "not below the quantity it bounds" in rec.note
+    assert unscaled <= {"energy_rel_drift_analytic", "energy_rel_drift_mujoco"}, sorted(unscaled)

@@ -13,7 +13,7 @@ from analytic.sphericle.params import Params
 from analytic.sphericle.rotations import (cart_charts, quat_conj, quats_mul, quats_to_mats, rotation_angles,
                                           shell_charts, shell_rotations)
 from crossval.core.contract import Comparison, Runs, Scenario
-from crossval.core.metrics import richardson, step_doubling_estimate
+from crossval.core.metrics import motion, richardson, step_doubling_estimate
 from crossval.core.records import Tolerance
 
 from . import convergence
@@ -96,12 +96,34 @@ def estimate(m2: np.ndarray, m: np.ndarray) -> np.ndarray:
     return step_doubling_estimate(m2, m, 1.0)
 
 
+# -- what a judged record bounds -----------------------------------------------------------
+def moved(x) -> float:
+    """How far the reference's observable moves from its start, in the metric's own norm: the
+    largest component (a vector's max-abs figures) or, for ``(n, 2)`` positions, the distance
+    (:func:`crossval.core.metrics.motion`)."""
+    x = np.asarray(x, float)
+    return motion(np.abs(x - x[:1]).reshape(len(x), -1).max(axis=1))
+
+
+def _turned_matrices(r) -> float:
+    r = np.asarray(r, float)
+    return motion(rotation_angles(r, np.broadcast_to(r[:1], r.shape)))
+
+
+def turned(quats) -> float:
+    """The largest rotation [rad] of a sampled orientation from its first: what an orientation
+    error of a candidate that never turned would be."""
+    return _turned_matrices(quats_to_mats(np.asarray(quats, float)))
+
+
 # -- records --------------------------------------------------------------------------------
 def value(reference: str, candidate: str, metric: str, v: float, tol: Tolerance,
-          wall: float | None = None) -> Comparison:
-    """A comparison whose value has been measured on the runs already."""
+          wall: float | None = None, scale: float | None = None) -> Comparison:
+    """A comparison whose value has been measured on the runs already; ``scale``: the magnitude
+    of what a ``"max"`` tolerance bounds (a tolerance not below it fails, saying so)."""
     v = float(v)
-    return Comparison(reference, candidate, metric, lambda runs, v=v: v, sc.plain(tol), wall_s=wall)
+    return Comparison(reference, candidate, metric, lambda runs, v=v: v, sc.plain(tol), wall_s=wall,
+                      scale=None if scale is None else (lambda runs, s=float(scale): s))
 
 
 def comparisons(params: Params, scenario: Scenario, runs: Runs) -> list[Comparison]:
@@ -111,8 +133,9 @@ def comparisons(params: Params, scenario: Scenario, runs: Runs) -> list[Comparis
     return build(params, scenario, runs) + device_comparisons(params, scenario, runs)
 
 
-def _sharp(metric: str, v: float, est: float, floor: float, wall: float, note: str = "") -> Comparison:
-    return value(ANALYTIC, RICHARDSON, metric, v, sc.richardson(est, floor, note), wall)
+def _sharp(metric: str, v: float, est: float, floor: float, wall: float, note: str = "",
+           scale: float | None = None) -> Comparison:
+    return value(ANALYTIC, RICHARDSON, metric, v, sc.richardson(est, floor, note), wall, scale)
 
 
 def straight(params: Params, scenario: Scenario, runs: Runs) -> list[Comparison]:
@@ -129,18 +152,22 @@ def straight(params: Params, scenario: Scenario, runs: Runs) -> list[Comparison]
     est_p = estimate(cart_pitch(m2), pitch).max()
     ref, cand, info = ANALYTIC, MUJOCO, sc.informational()
     mr = richardson_states(m, m2)
-    return [value(ref, cand, "shell_x_max_abs_m", dx.max(), sc.step_doubling(est_x, rel * np.abs(m[:, :2]).max())),
+    sx, sw, sp = moved(a[:, :2]), moved(a[:, 10:12]), moved(cart_pitch(a))
+    return [value(ref, cand, "shell_x_max_abs_m", dx.max(), sc.step_doubling(est_x, rel * np.abs(m[:, :2]).max()),
+                  scale=sx),
             value(ref, cand, "shell_x_rms_m", rms(dx), info),
             value(ref, cand, "shell_angvel_max_abs_rad_s", dnu.max(),
-                  sc.step_doubling(est_w, rel * np.abs(m[:, 10:12]).max())),
+                  sc.step_doubling(est_w, rel * np.abs(m[:, 10:12]).max()), scale=sw),
             value(ref, cand, "shell_angvel_rms_rad_s", rms(dnu), info),
-            value(ref, cand, "cart_pitch_max_abs_rad", dpitch.max(), sc.step_doubling(est_p, rel * np.abs(pitch).max())),
+            value(ref, cand, "cart_pitch_max_abs_rad", dpitch.max(), sc.step_doubling(est_p, rel * np.abs(pitch).max()),
+                  scale=sp),
             value(ref, cand, "cart_pitch_rms_rad", rms(dpitch), info),
-            _sharp("shell_x_max_abs_m", np.abs(a[:, :2] - mr[:, :2]).max(), est_x, rel * path_length(m[:, :2]), wall),
+            _sharp("shell_x_max_abs_m", np.abs(a[:, :2] - mr[:, :2]).max(), est_x, rel * path_length(m[:, :2]), wall,
+                   scale=sx),
             _sharp("shell_angvel_max_abs_rad_s", np.abs(a[:, 10:12] - mr[:, 10:12]).max(), est_w,
-                   rel * variation(m[:, 10:12]), wall),
+                   rel * variation(m[:, 10:12]), wall, scale=sw),
             _sharp("cart_pitch_max_abs_rad", np.abs(cart_pitch(a) - cart_pitch(mr)).max(), est_p,
-                   rel * variation(pitch[:, None]), wall)] + (small_input(params, runs) if LINEAR in runs else [])
+                   rel * variation(pitch[:, None]), wall, scale=sp)] + (small_input(params, runs) if LINEAR in runs else [])
 
 
 def small_input(params: Params, runs: Runs) -> list[Comparison]:
@@ -167,10 +194,11 @@ def small_input(params: Params, runs: Runs) -> list[Comparison]:
     peak = np.abs(runs[SMALL].inputs["drive_forward"]).max()
     return [value(LINEAR, MUJOCO, "small_shell_x_max_abs_m", dth.max(), Tolerance(
                 tol_x, f"{peak:.2g} N pulse, |beta|max={pitch_max:.3g} rad; tol = beta_max^2 rho theta_max "
-                       f"(linearization) + 1.5 x step-doubling est {est_th:.3g} m (integrator)"), wall),
+                       f"(linearization) + 1.5 x step-doubling est {est_th:.3g} m (integrator)"), wall,
+                  scale=moved(xi_lin[:, 0]) * rho),
             value(LINEAR, MUJOCO, "small_cart_pitch_max_abs_rad", dpi.max(), Tolerance(
                 tol_p, f"tol = beta_max^3 (linearization) + 1.5 x step-doubling est {est_pi:.3g} rad (integrator)"),
-                wall)]
+                wall, scale=moved(xi_lin[:, 0] - xi_lin[:, 1]))]
 
 
 def turning(params: Params, scenario: Scenario, runs: Runs) -> list[Comparison]:
@@ -191,20 +219,23 @@ def turning(params: Params, scenario: Scenario, runs: Runs) -> list[Comparison]:
     v_an = shell_charts(quats_to_mats(a[:, 2:6]))[:, 1]
     out = [
         value(ref, cand, "track_max_abs_m", track.max(),
-              sc.with_note(sc.TRACK_AIM, f"whole run 0-{scenario.t_final:g} s, travel {dist:.3f} m")),
+              sc.with_note(sc.TRACK_AIM, f"whole run 0-{scenario.t_final:g} s, travel {dist:.3f} m"),
+              scale=motion(a[:, :2])),
         value(ref, cand, "track_8s_max_abs_m", track[:i8 + 1].max(),
               sc.with_note(sc.TRACK_AIM, f"window 0-{i8 * scenario.hold_period:g} s (where the aim was first "
-                                         f"stated), travel {dist8:.3f} m")),
+                                         f"stated), travel {dist8:.3f} m"), scale=motion(a[:i8 + 1, :2])),
         value(ref, cand, "track_8s_rms_m", rms(track[:i8 + 1]), sc.informational("window 0-8 s")),
         value(ref, cand, "shell_angvel_max_abs_rad_s", dnu[:, :2].max(),
-              sc.step_doubling(est_nu[:, :2].max(), rel * nu_max[:2].max())),
+              sc.step_doubling(est_nu[:, :2].max(), rel * nu_max[:2].max()), scale=moved(a[:, 10:12])),
         value(ref, cand, "shell_angvel_rms_rad_s", rms(dnu[:, :2]), info),
         value(ref, cand, "cart_relrate_max_abs_rad_s", dnu[:, 2:].max(),
-              sc.step_doubling(est_nu[:, 2:].max(), rel * nu_max[2:].max())),
+              sc.step_doubling(est_nu[:, 2:].max(), rel * nu_max[2:].max()), scale=moved(a[:, 12:14])),
         value(ref, cand, "cart_relrate_rms_rad_s", rms(dnu[:, 2:]), info),
-        value(ref, cand, "shell_orientation_max_rad", es.max(), sc.step_doubling(est_s.max(), rel * rot_total)),
+        value(ref, cand, "shell_orientation_max_rad", es.max(), sc.step_doubling(est_s.max(), rel * rot_total),
+              scale=turned(a[:, 2:6])),
         value(ref, cand, "shell_orientation_rms_rad", rms(es), info),
-        value(ref, cand, "cart_orientation_max_rad", eu.max(), sc.step_doubling(est_u.max(), rel * rot_total)),
+        value(ref, cand, "cart_orientation_max_rad", eu.max(), sc.step_doubling(est_u.max(), rel * rot_total),
+              scale=turned(a[:, 6:10])),
         value(ref, cand, "cart_orientation_rms_rad", rms(eu), info),
         value(ref, ref, "shell_rotation_total_rad", rot_total,
               sc.informational("total rotation angle of the shell (large rotations exercised)")),
@@ -232,13 +263,15 @@ def turning_sharp(params, m, m2, a, i8, rel, rot_total, wall) -> list[Comparison
     est_nu = estimate(m2[:, 10:14], m[:, 10:14])
     est_s, est_u = orientation_errors(m2, m)
     return [_sharp("track_8s_max_abs_m", track_r[:i8 + 1].max(), est_x[:i8 + 1].max(),
-                   rel * path_length(m[:i8 + 1, :2]), wall),
+                   rel * path_length(m[:i8 + 1, :2]), wall, scale=motion(a[:i8 + 1, :2])),
             _sharp("shell_angvel_max_abs_rad_s", dnu_r[:, :2].max(), est_nu[:, :2].max(),
-                   rel * variation(m[:, 10:12]), wall),
+                   rel * variation(m[:, 10:12]), wall, scale=moved(a[:, 10:12])),
             _sharp("cart_relrate_max_abs_rad_s", dnu_r[:, 2:].max(), est_nu[:, 2:].max(),
-                   rel * variation(m[:, 12:14]), wall),
-            _sharp("shell_orientation_max_rad", es_r.max(), est_s.max(), rel * rot_total, wall),
-            _sharp("cart_orientation_max_rad", eu_r.max(), est_u.max(), rel * rot_total, wall)]
+                   rel * variation(m[:, 12:14]), wall, scale=moved(a[:, 12:14])),
+            _sharp("shell_orientation_max_rad", es_r.max(), est_s.max(), rel * rot_total, wall,
+                   scale=turned(a[:, 2:6])),
+            _sharp("cart_orientation_max_rad", eu_r.max(), est_u.max(), rel * rot_total, wall,
+                   scale=turned(a[:, 6:10]))]
 
 
 def kinematic(params: Params, scenario: Scenario, runs: Runs) -> list[Comparison]:
@@ -272,20 +305,22 @@ def kinematic(params: Params, scenario: Scenario, runs: Runs) -> list[Comparison
         value(ref, cand, "track_max_abs_m", track.max(), Tolerance(
             1.5 * rho * tilt.max(), f"raw; tol = 1.5 rho * max cart tilt ({tilt.max():.3g} rad): the kinematic model "
             "puts the cart at the bottom, a tilted cart shifts the contact point by rho e3_h against the odometry "
-            "(1.5: the tilt's maximum need not coincide with the error's)"), wall),
+            "(1.5: the tilt's maximum need not coincide with the error's)"), wall, scale=motion(k["xy"])),
         value(ref, "mujoco(tilt-corrected)", "track_max_abs_m", track_c.max(), Tolerance(
             sc.FLOOR_FACTOR * floor, f"MuJoCo contact point minus rho (e3_h(t) - e3_h(0)); tol = {sc.FLOOR_FACTOR:g} "
             f"x contact floor (delta/rho x path length {path_len:.3f} m = {floor:.3g} m); a 1e-4 relative error in "
-            "u1 gives 4.9e-5 m"), wall),
+            "u1 gives 4.9e-5 m"), wall, scale=motion(k["xy"])),
         value(ref, cand, "track_rms_m", rms(track), sc.informational(), wall),
         value(ref, cand, "shell_orientation_max_rad", es.max(), Tolerance(
             1.5 * tilt.max(), "tol = 1.5 * max cart tilt (physical bound: the shell orientation lags the odometry "
-            "by the cart's tilt; the rolling holonomy of the offset path is not corrected)"), wall),
+            "by the cart's tilt; the rolling holonomy of the offset path is not corrected)"), wall,
+            scale=_turned_matrices(k["shell_rotation"])),
         value(ref, cand, "shell_orientation_rms_rad", rms(es), sc.informational(), wall),
         value("analytic:kinematic(global)", CHART, "chart_vs_global_orientation_max_rad", chart_err, Tolerance(
             1e-8, f"eq. 3 integrated in the (u, v, psi) chart with the derived g1, g2 against the quaternion "
                   f"form, same inputs (|v| <= {np.abs(qc[:, 3]).max():.2f}); tol: DOP853 rtol 1e-10 over "
-                  f"{len(qc) - 1} restarts; xy difference {chart_err_xy:.1e} m"), wall),
+                  f"{len(qc) - 1} restarts; xy difference {chart_err_xy:.1e} m"), wall,
+            scale=_turned_matrices(k["shell_rotation"])),
         value(MUJOCO, MUJOCO, "cart_tilt_max_rad", tilt.max(), sc.informational(), mj.wall_s)]
 
 
@@ -315,12 +350,15 @@ def free_swing(params: Params, scenario: Scenario, runs: Runs) -> list[Compariso
                          "conserves energy as the analytic one does (the raw record only shows first-order convergence)")
     return [
         _sharp("track_max_abs_m", np.hypot(*(a[:, :2] - mr[:, :2]).T).max(),
-               np.hypot(*(m2[:, :2] - m[:, :2]).T).max(), rel * path_length(m[:, :2]), wall),
-        _sharp("shell_angvel_max_abs_rad_s", dnu_r[:, :2].max(), est_nu[:, :2].max(), rel * variation(m[:, 10:12]), wall),
-        _sharp("cart_relrate_max_abs_rad_s", dnu_r[:, 2:].max(), est_nu[:, 2:].max(), rel * variation(m[:, 12:14]), wall),
-        _sharp("shell_orientation_max_rad", es_r.max(), est_s.max(), rel * rot_s, wall),
+               np.hypot(*(m2[:, :2] - m[:, :2]).T).max(), rel * path_length(m[:, :2]), wall,
+               scale=motion(a[:, :2])),
+        _sharp("shell_angvel_max_abs_rad_s", dnu_r[:, :2].max(), est_nu[:, :2].max(), rel * variation(m[:, 10:12]),
+               wall, scale=moved(a[:, 10:12])),
+        _sharp("cart_relrate_max_abs_rad_s", dnu_r[:, 2:].max(), est_nu[:, 2:].max(), rel * variation(m[:, 12:14]),
+               wall, scale=moved(a[:, 12:14])),
+        _sharp("shell_orientation_max_rad", es_r.max(), est_s.max(), rel * rot_s, wall, scale=turned(a[:, 2:6])),
         _sharp("cart_orientation_max_rad", eu_r.max(), est_u.max(), rel * rot_u, wall,
-               "floor: rel x total cart rotation"),
+               "floor: rel x total cart rotation", scale=turned(a[:, 6:10])),
         value(MUJOCO, RICHARDSON, "energy_rel_drift_mujoco", drift_r, energy_r, wall),
         value(ANALYTIC, ANALYTIC, "energy_rel_drift_analytic", float(np.ptp(e_an) / scale),
               sc.with_note(sc.ANALYTIC_ENERGY, "max-min of T+V over 5 s / initial swing energy"), an.wall_s),
@@ -328,4 +366,5 @@ def free_swing(params: Params, scenario: Scenario, runs: Runs) -> list[Compariso
             sc.step_doubling(est_e, damper_loss), "max |E(t)-E(0)| over 5 s / initial swing energy; floor = damper "
             "dissipation kv int w_ux^2 dt / swing energy"), wall),
         value(ANALYTIC, MUJOCO, "track_max_abs_m", np.hypot(*(a[:, :2] - m[:, :2]).T).max(),
-              sc.step_doubling(np.hypot(*(m2[:, :2] - m[:, :2]).T).max(), rel * path_length(m[:, :2])), wall)]
+              sc.step_doubling(np.hypot(*(m2[:, :2] - m[:, :2]).T).max(), rel * path_length(m[:, :2])), wall,
+              scale=motion(a[:, :2]))]
