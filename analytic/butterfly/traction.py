@@ -31,7 +31,7 @@ statics does not say how much lateral friction the wedge holds.  Two readings:
   rolling (the limit is infinite).
 
 Both are checked against a numerical maximisation of the full six-force statics
-(asymmetric forces allowed) in ``tests/test_butterfly.py``.  Pure numerics.
+(asymmetric forces allowed) in ``tests/test_butterfly_derivation.py``.  Pure numerics.
 """
 from __future__ import annotations
 
