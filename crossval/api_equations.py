@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 
 from .core.equations import EquationModel, EquationSpec, Sample, TwinMap, evenly
-from .core.equations.mapped import NAMES
+from .core.equations.mapped import fields_of
 from .core.errors import ModelError
 from .core.mjcf import load_model
 
@@ -99,9 +99,10 @@ def _put_many(system, p, actuators, columns, path, sizes, model, T, X, TAU) -> d
         if np.shape(value) != want:
             raise ModelError(path, f"{system.name}: to_mujoco_many returned {name} of shape "
                              f"{np.shape(value)}, expected {want}")
-    ctrl = np.array(fields.get("ctrl", np.zeros((len(T), model.nu))), float)
-    ctrl[:, actuators] = TAU[:, columns]
-    fields["ctrl"] = ctrl
+    if model.nu:
+        ctrl = np.array(fields.get("ctrl", np.zeros((len(T), model.nu))), float)
+        ctrl[:, actuators] = TAU[:, columns]
+        fields["ctrl"] = ctrl
     return fields
 
 
@@ -182,8 +183,8 @@ def spec(system, params, mjcfs, refs) -> EquationSpec | None:
                  if system.state_map_drift is not None else None)
         many = {}
         if system.to_mujoco_many is not None:
-            blank = mujoco.MjData(m)
-            sizes = {k: int(np.size(getattr(blank, k))) for k in NAMES}
+            # the fields the check can take (the model's non-empty ones)
+            sizes = {k: v.size for k, v in fields_of(mujoco.MjData(m)).items()}
             many["put_many"] = partial(_put_many, system, p, acts, driven, Path(path), sizes)
         if system.state_map_jacobian_many is not None:
             many["jacobian_many"] = partial(_jacobian_many, system, p, m, Path(path))

@@ -185,7 +185,8 @@ def test_the_bundled_draw_many_gives_draws_states_bit_for_bit(name):
         rng = np.random.default_rng(11)
         for s in many:
             d = model.draw(rng)
-            assert np.array_equal(s.x, d.x) and np.array_equal(s.tau, d.tau) and s.t == d.t
+            assert s.x.tobytes() == d.x.tobytes() and s.tau.tobytes() == d.tau.tobytes()
+            assert s.t == d.t
 
 
 def test_a_many_state_form_without_its_one_state_form_is_refused():

@@ -161,3 +161,13 @@ def test_the_bytecode_scan_reads_what_dis_reads():
             assert _scan.__wrapped__(code) == (straight, names), (path, code.co_name)
             seen += 1
     assert seen > 500
+    # extended arguments: more than 256 names (a global's index needs EXTENDED_ARG), a far jump
+    many = "def f():\n    return (" + " + ".join(f"g{i}" for i in range(400)) + ")\n"
+    far = "def h(a):\n    if a:\n" + "".join(f"        a = a.x{i}\n" for i in range(300)) + "    return a\n"
+    for text, straight in ((many, True), (far, False)):
+        code = next(c for c in compile(text, "<synthetic>", "exec").co_consts
+                    if isinstance(c, types.CodeType))
+        assert any(i.opname == "EXTENDED_ARG" for i in dis.get_instructions(code))
+        names = frozenset(i.argval for i in dis.get_instructions(code) if i.opname == "LOAD_GLOBAL")
+        assert _scan.__wrapped__(code) == (straight, names)
+        assert len(names) == (400 if straight else 0)

@@ -81,6 +81,20 @@ def model2_rows() -> Rows:
         r = np.zeros((n, 8))
         r[:, 0], r[:, 2] = U[:, 0] - c * X[:, 5], -m * g
         r[:, 5:] = -Gd - 2.0 * alpha * np.einsum("kij,kj->ki", G, X[:, 5:]) - alpha * alpha * res
-        z = np.linalg.solve(K, r[:, :, None])[:, :, 0]
-        return np.column_stack([X[:, 5:], z[:, :5]])
+        return np.column_stack([X[:, 5:], _solve(K, r)[:, :5]])
     return rows
+
+
+def _solve(K: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """``K z = r`` at every row; a row whose K is singular gets NaN (as the generated
+    elimination gives inf or NaN there), not an error for the whole batch."""
+    try:
+        return np.linalg.solve(K, r[:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:
+        out = np.full(r.shape, np.nan)
+        for k in range(len(K)):
+            try:
+                out[k] = np.linalg.solve(K[k], r[k])
+            except np.linalg.LinAlgError:
+                pass
+        return out

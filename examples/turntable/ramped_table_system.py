@@ -63,11 +63,20 @@ def to_mujoco(model, data, t, x, u, p):
     data.qpos[model.joint("table_hinge").qposadr[0]] = u[0] * t - 0.5 * u[1] * t * t
 
 
+def to_mujoco_many(model, t, X, U, p):
+    """``to_mujoco`` at many states at once (the equation check's speed-up; replacing
+    ``to_mujoco`` means replacing this too: the check compares the two and names a mismatch)."""
+    fields = base.SYSTEM.to_mujoco_many(model, t, X, U[:, :1], p)
+    fields["qpos"][:, model.joint("table_hinge").qposadr[0]] = U[:, 0] * t - 0.5 * U[:, 1] * t * t
+    return fields
+
+
 SYSTEM = register(replace(
     base.SYSTEM, name="ramped_table", title="Ball on a spinning-up turntable (a moving constraint)",
     mjcf=HERE / "ramped_table.xml",
     required_names={"actuator": ("table_motor",), "text": ("ramped_table",)},
-    model=MODEL, to_mujoco=to_mujoco, scenario_list=[RAMP], tolerances={"centre_xy": AIM},
+    model=MODEL, to_mujoco=to_mujoco, to_mujoco_many=to_mujoco_many, scenario_list=[RAMP],
+    tolerances={"centre_xy": AIM},
     closed_form=None, convergence=None,
     notes="The table's rate changes: the model is fed its rate and its angular acceleration "
           "(the ramp's slope), both from one law (`input_rates=\"supplied\"`)."))

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import replace
 from functools import partial
 
-from crossval.api import MechanicsModel, assert_agrees, register, run
+from crossval.api import MechanicsModel, assert_agrees, assert_equations_agree, register, run
 
 import ramped_table_system as rt
 
@@ -31,3 +31,12 @@ def test_held_rates_miss_the_spin_up():
     rec = next(r for r in run(system, jobs=2, checks=False).records
                if r.metric == "centre_xy_max_abs_m")
     assert rec.value > 100 * rt.AIM.limit, rec.value
+
+
+def test_the_equations_are_mujocos_on_the_moving_table():
+    """The rate-fed model's equations against MuJoCo's: the table's angular acceleration enters
+    through the map's drift (the inputs' own rates); nothing flagged, the many-state map the
+    one-state map's."""
+    report = assert_equations_agree(rt.SYSTEM, states=200, along=10)
+    for r in report.records:
+        assert not r.flagged, r.text

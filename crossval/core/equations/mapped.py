@@ -149,8 +149,9 @@ def _bits(a: np.ndarray) -> np.ndarray:
     """The bits of each row of ``a`` (2-D) as unsigned words (8-byte words for float64 rows),
     for comparisons bit for bit."""
     a = np.ascontiguousarray(a)
+    a = a.reshape(a.shape[0], int(np.prod(a.shape[1:], dtype=int)))
     word = np.uint64 if a.dtype.itemsize == 8 else np.uint8
-    return a.view(word).reshape(len(a), -1)
+    return a.view(word)                  # the last axis reinterpreted: (K, words), K may be 0
 
 
 class Terms:

@@ -113,7 +113,7 @@ def _excess_draw_many(params, rng, n: int) -> list[Sample]:
         G[k] = np.array(fG(*X[k], *pv)).reshape(3, 5)
         rhs[k] = -G[k][:, [0, 4]] @ u[k, 2:4]
     X[:, 6:9] = np.linalg.solve(G[:, :, 1:4], rhs[:, :, None])[:, :, 0]
-    return [Sample(0.0, X[k], u[k, 4:].copy()) for k in range(n)]
+    return [Sample(0.0, X[k].copy(), u[k, 4:].copy()) for k in range(n)]
 
 
 def _excess_draw(params, rng):
@@ -204,8 +204,10 @@ class _Layout:
 def _distinct(f, beta: np.ndarray) -> np.ndarray:
     """``f(beta)`` of an elementwise ``f`` (the outline's Fourier sums), evaluated once per
     distinct value: a sample and the states derived from it share their beta."""
-    values, inverse = np.unique(beta, return_inverse=True)
-    return np.asarray(f(values))[inverse.ravel()]
+    beta = np.ascontiguousarray(beta, float)
+    _, first, inverse = np.unique(beta.view(np.uint64), return_index=True,
+                                  return_inverse=True)      # bit for bit: -0.0 is not 0.0
+    return np.asarray(f(beta[first]))[inverse.ravel()]
 
 
 class _Reduced:

@@ -62,7 +62,8 @@ def _stadium_intervals(c, n, A, B, r):
         lo = np.where(disc > 0.0, np.minimum(lo, -b - root), lo)
         hi = np.where(disc > 0.0, np.maximum(hi, -b + root), hi)
     L = np.linalg.norm(B - A, axis=-1)
-    u = (B - A) / L[..., None]
+    with np.errstate(divide="ignore", invalid="ignore"):   # zero length: NaN, its discs count
+        u = (B - A) / L[..., None]
     e = np.stack([-u[..., 1], u[..., 0]], axis=-1)
     s_lo, s_hi = np.full(L.shape, -np.inf), np.full(L.shape, np.inf)
     for axis, low, high in ((u, 0.0, L), (e, -r, r)):   # low < (c + s n - A) . axis < high
@@ -79,7 +80,9 @@ def _stadium_intervals(c, n, A, B, r):
 
 def _locus(c, n, A, B, r, start):
     """The end of the stretch of each line ``c + s n`` inside the union of the stadiums that
-    ``s = start`` (N,) lies in: the ball centre's offset where it leaves the capsules' reach."""
+    ``s = start`` (N,) lies in: the ball centre's offset where it leaves the capsules' reach,
+    coming from inside (a farther stretch beyond a gap is not the locus), and whether ``start``
+    lies in any stadium at all."""
     s_in, s_out = _stadium_intervals(c, n, A, B, r)
     end = start.copy()
     for _ in range(A.shape[1]):                  # each pass can only join one more interval
