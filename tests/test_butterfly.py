@@ -17,7 +17,6 @@ import mujoco
 import numpy as np
 import pytest
 
-from analytic.butterfly.geometry import Outline
 from crossval.core import harness
 from crossval.core.mjcf import load_model
 from crossval.systems import get_system
@@ -28,11 +27,7 @@ from crossval.systems.butterfly.mjcf_geometry import capsule_axes
 from crossval.systems.butterfly.window import events
 
 
-XML = SYSTEM.model_paths()[0]
-RHO = float(np.sqrt(0.01655**2 - 0.0125**2))
-OUT = Outline(0.1095, 0.0405, RHO)
-RNG_SEED = 20240604
-SCENARIOS = ("pulse", "pd_turn", "contact_loss")
+from butterfly_common import RHO, SCENARIOS, XML  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -13,23 +13,15 @@ import pytest
 from scipy.optimize import minimize
 
 from analytic.butterfly import excess, reduced, sliding, thesis, traction
-from analytic.butterfly.geometry import Outline
 from analytic.zoh import FixedRK4, integrate_held
 from crossval.core.signals import OpenLoop, SinePulse
 from crossval.systems.butterfly import SYSTEM
 
 
-XML = SYSTEM.model_paths()[0]
-RHO = float(np.sqrt(0.01655**2 - 0.0125**2))
-OUT = Outline(0.1095, 0.0405, RHO)
-RNG_SEED = 20240604
-SCENARIOS = ("pulse", "pd_turn", "contact_loss")
+from butterfly_common import OUT, RHO, RNG_SEED  # noqa: E402
+import butterfly_common  # noqa: E402
 
-
-@pytest.fixture(scope="module")
-def params():
-    """The bundled model's parameters, as ``SYSTEM.load`` reads them."""
-    return SYSTEM.load(XML)
+params = butterfly_common.params          # the shared fixture: SYSTEM.load of the bundled file
 
 
 # ------------------------------------------------------------------------------ derivation

@@ -16,7 +16,6 @@ import pytest
 from scipy.integrate import quad
 
 from analytic.butterfly import reduced
-from analytic.butterfly.geometry import Outline
 from crossval.core import harness
 from crossval.core.errors import ModelError, OutsideAnalyticModel, SimulationError, UsageError
 from crossval.core.mjcf import check_data, load_model
@@ -27,17 +26,10 @@ from crossval.systems.butterfly.twin import run_twin
 
 from conftest import spec_edits, spec_set  # noqa: E402
 
-XML = SYSTEM.model_paths()[0]
-RHO = float(np.sqrt(0.01655**2 - 0.0125**2))
-OUT = Outline(0.1095, 0.0405, RHO)
-RNG_SEED = 20240604
-SCENARIOS = ("pulse", "pd_turn", "contact_loss")
+from butterfly_common import OUT, RHO, RNG_SEED, XML  # noqa: E402
+import butterfly_common  # noqa: E402
 
-
-@pytest.fixture(scope="module")
-def params():
-    """The bundled model's parameters, as ``SYSTEM.load`` reads them."""
-    return SYSTEM.load(XML)
+params = butterfly_common.params          # the shared fixture: SYSTEM.load of the bundled file
 
 
 # ------------------------------------------------------------------------------ geometry

@@ -16,24 +16,17 @@ matplotlib.use("Agg")
 import numpy as np
 import pytest
 
-from analytic.sphericle import derivation as D
-from analytic.sphericle.params import Params
 from analytic.sphericle.rotations import quat_to_mat, quats_to_mats, shell_chart, shell_rotation
 from crossval.core import harness
 from crossval.core.errors import ModelError, SimulationError, UsageError
-from crossval.core.resources import model_path
 from crossval.core.signals import DiscretePI, OpenLoop, SineSquaredPulse, Step, Zero
 from crossval.systems import get_system, recognise
 from crossval.systems.sphericle import SYSTEM, Sphericle, scenarios, sides, twin
 
-DEFAULT_MODEL = model_path("sphericle.xml")
-XML = DEFAULT_MODEL.read_text()
-RICHARDSON = sides.RICHARDSON
+from sphericle_common import DEFAULT_MODEL, RICHARDSON, XML  # noqa: E402
+import sphericle_common  # noqa: E402
 
-
-@pytest.fixture(scope="module")
-def params() -> Params:
-    return SYSTEM.load(DEFAULT_MODEL)
+params = sphericle_common.params          # the shared fixture: SYSTEM.load of the bundled file
 
 
 def _write(tmp_path, text, name="bad.xml"):
@@ -42,9 +35,6 @@ def _write(tmp_path, text, name="bad.xml"):
     return p
 
 
-def ptuple(p: Params):
-    v = p.symbol_values()
-    return tuple(v[k] for k in D.PARAM_NAMES)
 
 
 # ------------------------------------------------- MuJoCo agreement + report ---

@@ -6,9 +6,6 @@ from __future__ import annotations
 import dataclasses
 from functools import partial
 
-import matplotlib
-
-matplotlib.use("Agg")
 
 import numpy as np
 import pytest
@@ -17,25 +14,16 @@ from analytic.sphericle import derivation as D
 from analytic.sphericle import dynamics as dyn
 from analytic.sphericle import kinematics as K
 from analytic.sphericle import linear as L
-from analytic.sphericle.params import Params
 from crossval.core.mjcf import load_model
-from crossval.core.resources import model_path
 from crossval.core.signals import DiscretePI, held_samples
 from crossval.systems.sphericle import SYSTEM, sides, twin
 
-DEFAULT_MODEL = model_path("sphericle.xml")
-XML = DEFAULT_MODEL.read_text()
-RICHARDSON = sides.RICHARDSON
+from sphericle_common import DEFAULT_MODEL  # noqa: E402
+import sphericle_common  # noqa: E402
+
+params = sphericle_common.params          # the shared fixture: SYSTEM.load of the bundled file
 
 
-@pytest.fixture(scope="module")
-def params() -> Params:
-    return SYSTEM.load(DEFAULT_MODEL)
-
-
-def ptuple(p: Params):
-    v = p.symbol_values()
-    return tuple(v[k] for k in D.PARAM_NAMES)
 
 
 # ------------------------------------- compiled backends, rollout twin, studies, animation ----

@@ -4,9 +4,6 @@ scenario inputs."""
 from __future__ import annotations
 
 
-import matplotlib
-
-matplotlib.use("Agg")
 
 import numpy as np
 import pytest
@@ -16,29 +13,20 @@ from analytic.sphericle import dynamics as dyn
 from analytic.sphericle import kinematics as K
 from analytic.sphericle import linear as L
 from analytic.sphericle import paper
-from analytic.sphericle.params import Params
 from analytic.sphericle.rotations import (cart_chart, cart_rotation, mat_to_quat, quat_to_mat,
                                           rotation_angle, shell_chart, shell_rotation)
 from crossval.core import harness
 from crossval.core.errors import ModelError, OutsideAnalyticModel, SimulationError
 from crossval.core.mjcf import load_model
-from crossval.core.resources import model_path
 from crossval.core.signals import OpenLoop, SineSquaredPulse, Step, held_samples
-from crossval.systems.sphericle import SYSTEM, checks, scenarios, sides, twin
+from crossval.systems.sphericle import SYSTEM, checks, scenarios, twin
 
-DEFAULT_MODEL = model_path("sphericle.xml")
-XML = DEFAULT_MODEL.read_text()
-RICHARDSON = sides.RICHARDSON
+from sphericle_common import DEFAULT_MODEL, XML, ptuple  # noqa: E402
+import sphericle_common  # noqa: E402
 
-
-@pytest.fixture(scope="module")
-def params() -> Params:
-    return SYSTEM.load(DEFAULT_MODEL)
+params = sphericle_common.params          # the shared fixture: SYSTEM.load of the bundled file
 
 
-def ptuple(p: Params):
-    v = p.symbol_values()
-    return tuple(v[k] for k in D.PARAM_NAMES)
 
 
 # ------------------------------------------------------------------ params ----
